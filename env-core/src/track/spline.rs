@@ -1,0 +1,1 @@
+//! Periodic cubic spline through closed point sequences.
