@@ -86,7 +86,11 @@ impl Track {
         let d = sub(x, p);
         let s = self.nodes().s[i] + w * seg;
         let fr = Frenet {
-            s: if s >= self.length() { s - self.length() } else { s },
+            s: if s >= self.length() {
+                s - self.length()
+            } else {
+                s
+            },
             n: dot(d, nh),
             h: dot(d, bn),
         };

@@ -4,8 +4,8 @@
 //! Conventions follow `tum-methods.md` §1: `R = R_z(θ) R_y(μ) R_x(φ)`, columns (t, n̂, b);
 //! μ > 0 is nose down; φ < 0 lowers the left edge; `w_right < 0 < w_left`.
 
-mod frenet;
 pub mod builtin;
+mod frenet;
 pub mod io;
 pub mod procedural;
 mod spline;
@@ -149,7 +149,13 @@ impl TrackNodes {
     /// Fills Ω from (μ, φ, θ', μ', φ') with the matrix of `tum-methods.md` §1.2.
     pub fn omega_from_euler(&mut self) {
         for i in 0..self.len() {
-            let [ox, oy, oz] = omega(self.mu[i], self.phi[i], self.dtheta[i], self.dmu[i], self.dphi[i]);
+            let [ox, oy, oz] = omega(
+                self.mu[i],
+                self.phi[i],
+                self.dtheta[i],
+                self.dmu[i],
+                self.dphi[i],
+            );
             self.omega_x[i] = ox;
             self.omega_y[i] = oy;
             self.omega_z[i] = oz;
@@ -200,7 +206,11 @@ impl Origin {
     }
 
     fn line(&self, row: usize) -> usize {
-        if self.first_line == 0 { 0 } else { self.first_line + row }
+        if self.first_line == 0 {
+            0
+        } else {
+            self.first_line + row
+        }
     }
 }
 
@@ -278,13 +288,20 @@ impl Track {
             None => Error::parse(&origin.path, 0, msg),
         };
         if rows < 4 {
-            return Err(err(None, format!("a track needs at least 4 rows, found {rows}")));
+            return Err(err(
+                None,
+                format!("a track needs at least 4 rows, found {rows}"),
+            ));
         }
         for (k, col) in nodes.columns().iter().enumerate() {
             if col.len() != rows {
                 return Err(err(
                     None,
-                    format!("column {} has {} rows, expected {rows}", COLUMNS[k], col.len()),
+                    format!(
+                        "column {} has {} rows, expected {rows}",
+                        COLUMNS[k],
+                        col.len()
+                    ),
                 ));
             }
             if let Some(r) = col.iter().position(|v| !v.is_finite()) {
@@ -311,7 +328,9 @@ impl Track {
             if wl - wr <= 0.0 {
                 return Err(err(
                     Some(r),
-                    format!("zero or negative track width (w_tr_left_m = {wl}, w_tr_right_m = {wr})"),
+                    format!(
+                        "zero or negative track width (w_tr_left_m = {wl}, w_tr_right_m = {wr})"
+                    ),
                 ));
             }
             if wl <= 0.0 || wr >= 0.0 {
@@ -376,7 +395,13 @@ impl Track {
         let mean_ds = length / last as f64;
         let fd = |c: &Vec<f64>| {
             let mut d: Vec<f64> = (0..rows)
-                .map(|i| if i + 1 < rows { (c[i + 1] - c[i]) / mean_ds } else { 0.0 })
+                .map(|i| {
+                    if i + 1 < rows {
+                        (c[i + 1] - c[i]) / mean_ds
+                    } else {
+                        0.0
+                    }
+                })
                 .collect();
             d[last] = d[0];
             d
