@@ -61,7 +61,7 @@ fn as_text(rows: &[Vec<f64>]) -> Vec<Vec<String>> {
         .collect()
 }
 
-fn message(path: &PathBuf) -> String {
+fn message(path: &std::path::Path) -> String {
     match load(path, None) {
         Ok(_) => panic!("{} loaded but is malformed", path.display()),
         Err(e) => e.to_string(),
