@@ -7,28 +7,25 @@ use griprace_env_core::track::{COLUMNS, Track, omega};
 use proptest::prelude::*;
 use std::sync::OnceLock;
 
+/// Loads `rel` under the data folder once per test binary.
+fn cached(cell: &'static OnceLock<Option<Track>>, rel: &str) -> Option<&'static Track> {
+    cell.get_or_init(|| common::data_dir().map(|d| load(&d.join(rel), None).unwrap()))
+        .as_ref()
+}
+
 fn lvms() -> Option<&'static Track> {
     static T: OnceLock<Option<Track>> = OnceLock::new();
-    T.get_or_init(|| {
-        common::data_dir().map(|d| load(&d.join("tum3d/lvms_3d_smoothed.csv"), None).unwrap())
-    })
-    .as_ref()
+    cached(&T, "tum3d/lvms_3d_smoothed.csv")
 }
 
 fn yas() -> Option<&'static Track> {
     static T: OnceLock<Option<Track>> = OnceLock::new();
-    T.get_or_init(|| {
-        common::data_dir().map(|d| load(&d.join("racetrack_database/YasMarina.csv"), None).unwrap())
-    })
-    .as_ref()
+    cached(&T, "racetrack_database/YasMarina.csv")
 }
 
 fn bounds() -> Option<&'static Track> {
     static T: OnceLock<Option<Track>> = OnceLock::new();
-    T.get_or_init(|| {
-        common::data_dir().map(|d| load(&d.join("tum3d/lvms_bounds_3d.csv"), None).unwrap())
-    })
-    .as_ref()
+    cached(&T, "tum3d/lvms_bounds_3d.csv")
 }
 
 fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {

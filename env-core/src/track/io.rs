@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use super::spline::PeriodicSpline;
-use super::{COLUMNS, Origin, Track, TrackNodes, omega};
+use super::{COLUMNS, Origin, Track, TrackNodes, omega, unwrap_angles};
 use crate::error::{Error, Result, read_to_string};
 
 /// The track file formats GripRace reads.
@@ -324,11 +324,7 @@ pub fn parse_bounds(text: &str, path: &str, name: &str) -> Result<Track> {
         nodes.w_left[r] = half[r];
         nodes.w_right[r] = -half[r];
     }
-    // Unwrap θ before differencing.
-    for r in 1..rows {
-        let d = nodes.theta[r] - nodes.theta[r - 1];
-        nodes.theta[r] -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-    }
+    unwrap_angles(&mut nodes.theta);
     for r in 0..last {
         let ds = nodes.s[r + 1] - nodes.s[r];
         nodes.dtheta[r] = (nodes.theta[r + 1] - nodes.theta[r]) / ds;
@@ -488,11 +484,8 @@ pub fn parse_racetrack_db(text: &str, path: &str, name: &str) -> Result<Track> {
     nodes.omega_x = vec![0.0; rows];
     nodes.omega_y = vec![0.0; rows];
     nodes.omega_z = vec![0.0; rows];
-    // Unwrap θ so that the closing row is one full turn on.
-    for r in 1..rows {
-        let d = nodes.theta[r] - nodes.theta[r - 1];
-        nodes.theta[r] -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-    }
+    // The closing row becomes one full turn on.
+    unwrap_angles(&mut nodes.theta);
     for r in 0..rows {
         let [ox, oy, oz] = omega(0.0, 0.0, nodes.dtheta[r], 0.0, 0.0);
         nodes.omega_x[r] = ox;

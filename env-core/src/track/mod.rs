@@ -174,6 +174,16 @@ pub fn omega(mu: f64, phi: f64, dtheta: f64, dmu: f64, dphi: f64) -> [f64; 3] {
     ]
 }
 
+/// Removes 2π jumps between consecutive angles (like `numpy.unwrap`), in place.
+pub fn unwrap_angles(a: &mut [f64]) {
+    let mut offset = 0.0;
+    for r in 1..a.len() {
+        let d = a[r] + offset - a[r - 1];
+        offset -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+        a[r] += offset;
+    }
+}
+
 /// Rotation matrix `R_z(θ) R_y(μ) R_x(φ)` as its three columns (t, n̂, b).
 pub fn frame(theta: f64, mu: f64, phi: f64) -> [[f64; 3]; 3] {
     let (st, ct) = theta.sin_cos();
@@ -355,16 +365,8 @@ impl Track {
                 ),
             ));
         }
-        // Unwrap θ (raw files hold θ in (−π, π]).
-        for r in 1..rows {
-            let d = nodes.theta[r] - nodes.theta[r - 1];
-            let k = (d / std::f64::consts::TAU).round();
-            if k != 0.0 {
-                for v in &mut nodes.theta[r..] {
-                    *v -= k * std::f64::consts::TAU;
-                }
-            }
-        }
+        // Raw files hold θ in (−π, π].
+        unwrap_angles(&mut nodes.theta);
         let turns = (nodes.theta[last] - nodes.theta[0]) / std::f64::consts::TAU;
         if (turns - turns.round()).abs() * std::f64::consts::TAU > 1e-2 {
             return Err(err(
