@@ -29,8 +29,14 @@ fn path(t: &Track) -> Vec<[f64; 3]> {
 fn tracks() -> Vec<(&'static str, Track)> {
     let d = data_dir();
     vec![
-        ("lvms", load(&d.join("tum3d/lvms_3d_smoothed.csv"), None).expect("LVMS data")),
-        ("yas_marina", load(&d.join("racetrack_database/YasMarina.csv"), None).expect("Yas data")),
+        (
+            "lvms",
+            load(&d.join("tum3d/lvms_3d_smoothed.csv"), None).expect("LVMS data"),
+        ),
+        (
+            "yas_marina",
+            load(&d.join("racetrack_database/YasMarina.csv"), None).expect("Yas data"),
+        ),
     ]
 }
 

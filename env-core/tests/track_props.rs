@@ -68,7 +68,10 @@ fn edges_lie_at_the_signed_widths() {
             let fl = t.to_frenet(l);
             let fr = t.to_frenet(r);
             assert!((fl.n - t.w_left(s)).abs() < 1e-6, "{name} left edge at {s}");
-            assert!((fr.n - t.w_right(s)).abs() < 1e-6, "{name} right edge at {s}");
+            assert!(
+                (fr.n - t.w_right(s)).abs() < 1e-6,
+                "{name} right edge at {s}"
+            );
             assert!((t.width(s) - (t.w_left(s) - t.w_right(s))).abs() < 1e-12);
         }
     }
