@@ -1,7 +1,23 @@
-//! The Python module `griprace._core`.
+//! The Python module `griprace._core`: thin PyO3 wrappers around `griprace_env_core`.
+//!
+//! Translation only: argument conversion, broadcasting of numpy inputs, error mapping and
+//! releasing the GIL around batch work. All logic lives in the core crate.
 use pyo3::prelude::*;
 
+mod arrays;
+mod errors;
+mod gripmap;
+mod render;
+mod track;
+
 #[pymodule]
-fn _core(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<track::PyTrack>()?;
+    m.add_class::<gripmap::PyGripMap>()?;
+    m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;
+    m.add_function(wrap_pyfunction!(gripmap::render_png, m)?)?;
+    m.add("THETA_MIN", griprace_env_core::gripmap::THETA_MIN)?;
+    m.add("THETA_MAX", griprace_env_core::gripmap::THETA_MAX)?;
     Ok(())
 }

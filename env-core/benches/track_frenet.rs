@@ -1,5 +1,6 @@
-//! World → Frenet projection: the warm-started search (a car tracked from its last s) against
-//! the global projection (the baseline), on the TUM Las Vegas track and on Yas Marina.
+//! World → Frenet projection: the hashed global search and the warm-started search (a car
+//! tracked from its last s) against the exhaustive search over every segment (the baseline), on
+//! the TUM Las Vegas track and on Yas Marina.
 //!
 //! `cargo bench -p griprace-env-core --bench track_frenet`; the ratio is printed at the end.
 
@@ -43,6 +44,15 @@ fn tracks() -> Vec<(&'static str, Track)> {
 fn bench(c: &mut Criterion) {
     for (name, t) in tracks() {
         let pts = path(&t);
+        c.bench_function(&format!("frenet_exhaustive_{name}"), |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for p in &pts {
+                    acc += t.to_frenet_exhaustive(black_box(*p)).n;
+                }
+                acc
+            })
+        });
         c.bench_function(&format!("frenet_global_{name}"), |b| {
             b.iter(|| {
                 let mut acc = 0.0;
@@ -81,6 +91,7 @@ fn ratios() {
                 .fold(f64::INFINITY, f64::min)
                 / pts.len() as f64
         };
+        let exhaustive = time(&|| pts.iter().map(|p| t.to_frenet_exhaustive(*p).n).sum());
         let global = time(&|| pts.iter().map(|p| t.to_frenet(*p).n).sum());
         let warm = time(&|| {
             let mut s = 0.0;
@@ -93,11 +104,13 @@ fn ratios() {
                 .sum()
         });
         println!(
-            "  {name:<11} ({} nodes): global {:8.1} ns/pt, warm-started {:6.1} ns/pt, speed-up {:5.1}x",
+            "  {name:<11} ({} nodes): exhaustive {:8.1} ns/pt | hashed global {:6.1} ns/pt ({:5.1}x) | warm-started {:6.1} ns/pt ({:5.1}x)",
             t.nodes().len(),
+            exhaustive * 1e9,
             global * 1e9,
+            exhaustive / global,
             warm * 1e9,
-            global / warm
+            exhaustive / warm
         );
     }
 }

@@ -8,7 +8,9 @@ use griprace_env_core::track::io::load;
 
 #[test]
 fn yas_marina_memory_against_cartesian_grids() {
-    let Some(dir) = common::data_dir() else { return };
+    let Some(dir) = common::data_dir() else {
+        return;
+    };
     let track = load(&dir.join("racetrack_database/YasMarina.csv"), None).unwrap();
     for cell in [0.5, 1.0] {
         let s_dim = (track.length() / cell).round() as usize;
@@ -37,7 +39,9 @@ fn yas_marina_memory_against_cartesian_grids() {
 
 #[test]
 fn las_vegas_ground_truth_follows_the_racing_line() {
-    let Some(dir) = common::data_dir() else { return };
+    let Some(dir) = common::data_dir() else {
+        return;
+    };
     let track = load(&dir.join("tum3d/lvms_3d_smoothed.csv"), None).unwrap();
     // The reference racing line: s_opt and n_opt columns of the shipped OCP solution.
     let text = std::fs::read_to_string(dir.join("tum3d/lvms_3d_dallaraAV21_gg_0.1.csv")).unwrap();
@@ -54,14 +58,23 @@ fn las_vegas_ground_truth_follows_the_racing_line() {
     }
     let line = RefLine::new(s.clone(), n.clone(), track.length()).unwrap();
     let grid = Grid::for_track(&track, 1236, 32, None).unwrap();
-    let p = Plateau { peak: 1.0, floor: 0.65, half_width: 3.0, falloff: 4.0 };
+    let p = Plateau {
+        peak: 1.0,
+        floor: 0.65,
+        half_width: 3.0,
+        falloff: 4.0,
+    };
     let gm = GripMap::plateau(grid, &line, &p).unwrap();
     for k in (0..s.len()).step_by(50) {
         assert_eq!(gm.lookup(s[k], n[k]), 1.0, "on the line at s = {}", s[k]);
         // 35 % less grip well off the line (dusty outside of the paper's experiment).
         let off = n[k] - 7.5;
-        if off > grid.w_max * -1.0 + grid.dn() {
-            assert!((gm.lookup(s[k], off) - 0.65).abs() < 1e-12, "off the line at s = {}", s[k]);
+        if off > -grid.w_max + grid.dn() {
+            assert!(
+                (gm.lookup(s[k], off) - 0.65).abs() < 1e-12,
+                "off the line at s = {}",
+                s[k]
+            );
         }
     }
 }

@@ -232,3 +232,17 @@ proptest! {
         if let Some(t) = yas() { round_trip(t, u, v) }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    /// The hashed global projection equals the exhaustive search on the real tracks.
+    #[test]
+    fn hashed_projection_equals_exhaustive_on_data(u in 0.0f64..1.0, v in -2.0f64..3.0, h in -2.0f64..2.0) {
+        for t in [lvms(), yas(), bounds()].into_iter().flatten() {
+            let s = u * t.length();
+            let (wl, wr) = (t.w_left(s), t.w_right(s));
+            let p = t.to_world_h(s, wr + v * (wl - wr), h);
+            prop_assert_eq!(t.to_frenet(p), t.to_frenet_exhaustive(p));
+        }
+    }
+}

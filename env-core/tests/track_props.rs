@@ -76,3 +76,18 @@ fn edges_lie_at_the_signed_widths() {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+    /// The hashed global projection returns exactly what the exhaustive search returns, on,
+    /// beside and far away from the track.
+    #[test]
+    fn hashed_projection_equals_exhaustive(k in 0usize..16, u in 0.0f64..1.0, v in -3.0f64..4.0, h in -3.0f64..3.0) {
+        let names = builtin::names();
+        let t = builtin::get(names[k % names.len()]).unwrap();
+        let s = u * t.length();
+        let (wl, wr) = (t.w_left(s), t.w_right(s));
+        let p = t.to_world_h(s, wr + v * (wl - wr), h);
+        prop_assert_eq!(t.to_frenet(p), t.to_frenet_exhaustive(p));
+    }
+}

@@ -104,7 +104,35 @@ impl Track {
 
     /// World → Frenet by global projection: every segment whose normal plane sweeps over X is
     /// solved, and the candidate nearest to the ribbon wins (robust on hairpins and crossings).
+    ///
+    /// A spatial hash of the segments ([`SegmentHash`]) limits the search to the segments within
+    /// reach of X; when none of them holds X within 2 m of the ribbon, every segment is searched
+    /// (the answer is the same either way, see [`SegmentHash`]).
     pub fn to_frenet(&self, x: [f64; 3]) -> Frenet {
+        if let Some(cands) = self.hash.candidates(x) {
+            let mut best: Option<(Frenet, f64)> = None;
+            for &i in cands {
+                let i = i as usize;
+                let fa = self.node_tangential(x, i);
+                let fb = self.node_tangential(x, i + 1);
+                if fa >= 0.0 && fb < 0.0 {
+                    let cand = self.solve_segment(x, i, fa, fb);
+                    if best.is_none_or(|b| cand.1 < b.1) {
+                        best = Some(cand);
+                    }
+                }
+            }
+            if let Some((f, score)) = best
+                && score <= LOCAL_ACCEPT_OUTSIDE
+            {
+                return f;
+            }
+        }
+        self.to_frenet_exhaustive(x)
+    }
+
+    /// World → Frenet by searching every segment (the reference for [`Track::to_frenet`]).
+    pub fn to_frenet_exhaustive(&self, x: [f64; 3]) -> Frenet {
         let last = self.n_segments();
         let mut best: Option<(Frenet, f64)> = None;
         let mut f_prev = self.node_tangential(x, 0);
@@ -171,5 +199,105 @@ impl Track {
             n: dot(d, nh),
             h: dot(d, b),
         }
+    }
+}
+
+/// A uniform xy grid over the track listing, for every cell, the segments within reach of it.
+///
+/// Segment `i` is listed in every cell that meets the xy bounding box of its chord grown by
+/// `reach = max_half_width + LOCAL_ACCEPT_OUTSIDE + 3 m`. A point X that lies on segment `i`'s
+/// part of the ribbon, at most `LOCAL_ACCEPT_OUTSIDE` outside its edges and that far off the
+/// surface, is within `reach` of the chord (the sagitta of a segment is far below 1 m), so
+/// every candidate that can win with a score ≤ `LOCAL_ACCEPT_OUTSIDE` is listed in X's cell:
+/// the hashed search returns exactly what the exhaustive one would.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SegmentHash {
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    offsets: Vec<u32>,
+    segments: Vec<u32>,
+}
+
+impl SegmentHash {
+    /// Builds the hash for the reference points `(x, y)` (rows `0..=N`) and the track's
+    /// largest half-width.
+    pub(crate) fn new(xs: &[f64], ys: &[f64], max_half_width: f64) -> Self {
+        let reach = max_half_width + LOCAL_ACCEPT_OUTSIDE + 3.0;
+        let cell = reach.max(5.0);
+        let fold = |f: fn(f64, f64) -> f64, v: &[f64], init: f64| v.iter().copied().fold(init, f);
+        let x0 = fold(f64::min, xs, f64::INFINITY) - reach;
+        let y0 = fold(f64::min, ys, f64::INFINITY) - reach;
+        let x1 = fold(f64::max, xs, f64::NEG_INFINITY) + reach;
+        let y1 = fold(f64::max, ys, f64::NEG_INFINITY) + reach;
+        let nx = (((x1 - x0) / cell).ceil() as usize).max(1);
+        let ny = (((y1 - y0) / cell).ceil() as usize).max(1);
+        if nx.saturating_mul(ny) > 4_000_000 {
+            // Absurdly large extent for the width: no hash, always exhaustive.
+            return SegmentHash::default();
+        }
+        let cells_of = |i: usize| {
+            let (xa, xb) = (xs[i].min(xs[i + 1]) - reach, xs[i].max(xs[i + 1]) + reach);
+            let (ya, yb) = (ys[i].min(ys[i + 1]) - reach, ys[i].max(ys[i + 1]) + reach);
+            let cx = |v: f64| (((v - x0) / cell).floor().max(0.0) as usize).min(nx - 1);
+            let cy = |v: f64| (((v - y0) / cell).floor().max(0.0) as usize).min(ny - 1);
+            (cx(xa), cx(xb), cy(ya), cy(yb))
+        };
+        let n_seg = xs.len() - 1;
+        let mut counts = vec![0u32; nx * ny + 1];
+        for i in 0..n_seg {
+            let (a, b, c, d) = cells_of(i);
+            for iy in c..=d {
+                for ix in a..=b {
+                    counts[iy * nx + ix + 1] += 1;
+                }
+            }
+        }
+        for k in 1..counts.len() {
+            counts[k] += counts[k - 1];
+        }
+        let offsets = counts;
+        let mut fill = offsets.clone();
+        let mut segments = vec![0u32; offsets[nx * ny] as usize];
+        for i in 0..n_seg {
+            let (a, b, c, d) = cells_of(i);
+            for iy in c..=d {
+                for ix in a..=b {
+                    let k = iy * nx + ix;
+                    segments[fill[k] as usize] = i as u32;
+                    fill[k] += 1;
+                }
+            }
+        }
+        SegmentHash {
+            x0,
+            y0,
+            cell,
+            nx,
+            ny,
+            offsets,
+            segments,
+        }
+    }
+
+    /// The segments listed in X's cell; `None` when X lies outside the hashed area.
+    #[inline]
+    pub(crate) fn candidates(&self, x: [f64; 3]) -> Option<&[u32]> {
+        if self.offsets.is_empty() {
+            return None;
+        }
+        let fx = (x[0] - self.x0) / self.cell;
+        let fy = (x[1] - self.y0) / self.cell;
+        if !(fx >= 0.0 && fy >= 0.0) {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        if ix >= self.nx || iy >= self.ny {
+            return None;
+        }
+        let k = iy * self.nx + ix;
+        Some(&self.segments[self.offsets[k] as usize..self.offsets[k + 1] as usize])
     }
 }

@@ -278,6 +278,8 @@ pub struct Track {
     max_half_width: f64,
     /// Unit tangent at every node.
     node_t: Vec<[f64; 3]>,
+    /// Segments by xy cell, for the global projection.
+    hash: frenet::SegmentHash,
 }
 
 /// Tolerance on the closure of a track file: last point vs first point [m].
@@ -429,7 +431,9 @@ impl Track {
         let node_t = (0..rows)
             .map(|r| frame(nodes.theta[r], nodes.mu[r], nodes.phi[r])[0])
             .collect();
+        let hash = frenet::SegmentHash::new(&nodes.x, &nodes.y, max_half_width);
         Ok(Track {
+            hash,
             node_t,
             name: name.to_string(),
             nodes,

@@ -1,0 +1,32 @@
+# GripRace: the two newcomer commands are `make demo` and `make test` (see README.md).
+VENV   ?= .venv
+PYTHON ?= python3
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip --disable-pip-version-check
+
+.PHONY: demo test lint venv clean
+
+## The project's virtual environment (created once).
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+venv: $(PY)
+
+## Build and install the package, build the demo GripMap and write out/gripmap.png.
+demo: $(PY)
+	$(PIP) install .
+	$(VENV)/bin/griprace demo --out out/gripmap.png
+
+## Editable install with the test extra, Rust tests, then the Python tests.
+test: $(PY)
+	$(PIP) install -e '.[test]'
+	cargo test --workspace
+	$(PY) -m pytest -q tests
+
+## Formatting and clippy on every crate and target.
+lint:
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+
+clean:
+	rm -rf $(VENV) out

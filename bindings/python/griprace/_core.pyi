@@ -1,0 +1,310 @@
+"""Type stubs of ``griprace._core``, the Rust extension of GripRace (hand-written).
+
+Numeric convention: every method taking ``s``, ``n``, ``x`` … accepts Python numbers, numpy
+scalars or array-likes of any shape; the inputs of one call are broadcast together. When every
+input is 0-d the results are Python floats, otherwise float64 arrays of the broadcast shape.
+NaN or infinite inputs raise ``ValueError``. Errors from the core map to ``FileNotFoundError``
+(missing file), ``OSError`` (other I/O failures) and ``ValueError`` (malformed files, naming the
+file and the line, and invalid arguments).
+"""
+
+from os import PathLike
+from typing import Callable, Literal, Sequence, TypedDict, overload
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+THETA_MIN: float
+"""Smallest valid θ (inclusive)."""
+THETA_MAX: float
+"""Largest valid θ (inclusive)."""
+
+_F64 = npt.NDArray[np.float64]
+_Num = float | int | np.floating | np.integer
+_ArrayLike = npt.ArrayLike
+_Path = str | PathLike[str]
+TrackFormat = Literal["tum3d", "tum_bounds", "racetrack_db", "procedural"]
+
+class Zone(TypedDict):
+    """A rectangle of the Frenet plane with its own θ (see ``GripMap.with_zones``)."""
+
+    s_start: float
+    s_end: float
+    n_min: float
+    n_max: float
+    value: float
+    soft: float
+
+class MemoryReport(TypedDict):
+    """Memory of a GripMap against Cartesian friction maps of the same resolution."""
+
+    cell_size_m: float
+    frenet_cells: int
+    frenet_bytes: int
+    cartesian_bbox_cells: int
+    cartesian_bbox_bytes: int
+    cartesian_track_cells: int
+    cartesian_track_bytes: int
+    saving_vs_bbox: float
+    saving_vs_track: float
+
+def builtin_tracks() -> list[str]:
+    """Names of the built-in tracks (at least ``"lvms_oval"`` and ``"road_course"``)."""
+
+def render_png(
+    track: Track,
+    gripmap: GripMap | None,
+    path: _Path,
+    width: int = 1200,
+    height: int = 900,
+    channel: int = 0,
+    theta_range: tuple[float, float] | None = None,
+) -> None:
+    """Renders a top-down picture of ``track`` (coloured by ``gripmap``'s θ when given) to a
+    PNG file of ``width`` × ``height`` pixels. ``theta_range`` fixes the colour scale (default:
+    the map's own range)."""
+
+class Track:
+    """A closed 3D ribbon track: reference line with yaw θ, pitch μ and banking φ, signed edges
+    ``w_right < 0 < w_left`` and Frenet coordinates (s along the line, n to the left, h along
+    the surface normal). Immutable; cheap to share."""
+
+    @staticmethod
+    def from_file(path: _Path, format: TrackFormat | None = None) -> Track:
+        """Loads a track file. ``format`` is detected from the file when None.
+
+        Raises FileNotFoundError for a missing file and ValueError (naming the file and the
+        line) for a malformed one: missing column, non-finite value, non-closed ribbon,
+        non-monotonic s, zero width…"""
+
+    @staticmethod
+    def builtin(name: str) -> Track:
+        """A built-in track by name (see ``builtin_tracks()``); ValueError for an unknown name."""
+
+    @property
+    def name(self) -> str:
+        """The track's name."""
+    @property
+    def length(self) -> float:
+        """Lap length [m]."""
+    @property
+    def n_nodes(self) -> int:
+        """Number of node rows, including the closing row (which repeats row 0)."""
+    @property
+    def n_segments(self) -> int:
+        """Number of segments, ``n_nodes - 1``."""
+    @property
+    def max_half_width(self) -> float:
+        """``max(w_left, -w_right)`` over all nodes [m]; the default GripMap ``w_max``."""
+
+    @overload
+    def sample(self, s: _Num) -> dict[str, float]: ...
+    @overload
+    def sample(self, s: _ArrayLike) -> dict[str, _F64]: ...
+    def sample(self, s):
+        """Every interpolated quantity at ``s`` (wrapped into the lap): keys ``s, x, y, z,
+        theta, mu, phi, dtheta, dmu, dphi, w_right, w_left, omega_x, omega_y, omega_z,
+        domega_x, domega_y, domega_z`` plus ``width`` (= w_left − w_right), ``curvature``
+        (= omega_z) and ``banking`` (= phi)."""
+
+    @overload
+    def to_world(self, s: _Num, n: _Num, h: _Num | None = None) -> tuple[float, float, float]: ...
+    @overload
+    def to_world(
+        self, s: _ArrayLike, n: _ArrayLike, h: _ArrayLike | None = None
+    ) -> tuple[_F64, _F64, _F64]: ...
+    def to_world(self, s, n, h=None):
+        """Frenet (s, n, h) → world (x, y, z) = p(s) + n·n̂(s) + h·b(s); inputs broadcast."""
+
+    @overload
+    def to_frenet(
+        self, x: _Num, y: _Num, z: _Num, s_guess: _Num | None = None
+    ) -> tuple[float, float, float]: ...
+    @overload
+    def to_frenet(
+        self, x: _ArrayLike, y: _ArrayLike, z: _ArrayLike, s_guess: _ArrayLike | None = None
+    ) -> tuple[_F64, _F64, _F64]: ...
+    def to_frenet(self, x, y, z, s_guess=None):
+        """World (x, y, z) → Frenet (s, n, h). Without ``s_guess`` the first point is
+        projected globally and each later point (C order) is warm-started from the previous
+        point's s, so ordered trajectories are fast; with ``s_guess`` each point starts from
+        its own guess. Far from the guess the search falls back to the global projection."""
+
+    @overload
+    def edges(self, s: _Num, margin: float = 0.0) -> tuple[_F64, _F64]: ...
+    @overload
+    def edges(self, s: _ArrayLike, margin: float = 0.0) -> tuple[_F64, _F64]: ...
+    def edges(self, s, margin=0.0):
+        """World points of the (left, right) edges at ``s``, moved inwards by ``margin`` [m]:
+        two float64 arrays of shape ``s.shape + (3,)`` (shape ``(3,)`` for a scalar s)."""
+
+    @overload
+    def width(self, s: _Num) -> float: ...
+    @overload
+    def width(self, s: _ArrayLike) -> _F64: ...
+    def width(self, s):
+        """Track width ``w_left − w_right`` at ``s`` [m]."""
+
+    def nodes(self) -> dict[str, _F64]:
+        """The node table: 15 float64 arrays of length ``n_nodes`` with keys ``s, x, y, z,
+        theta, mu, phi, dtheta, dmu, dphi, w_right, w_left, omega_x, omega_y, omega_z`` (the
+        TUM column order; s starts at 0, theta is unwrapped)."""
+
+class GripMap:
+    """A dense Frenet grid of grip scaling factors θ over a track.
+
+    The grid has ``s_dim`` cells along ``[0, s_max)`` (periodic, ``s_max`` = lap length) and
+    ``2·n_dim`` across ``[-w_max, w_max)``: ``ds = s_max/s_dim``, ``dn = w_max/n_dim``. Cell
+    ``(i, j)`` covers ``[i·ds, (i+1)·ds) × [-w_max + j·dn, -w_max + (j+1)·dn)``. Valid θ lie in
+    ``[THETA_MIN, THETA_MAX]``. Immutable: builders and ``with_zones`` return new maps."""
+
+    @staticmethod
+    def uniform(
+        track: Track, s_dim: int, n_dim: int, theta: float = 1.0, w_max: float | None = None
+    ) -> GripMap:
+        """θ ≡ ``theta``. ``w_max`` defaults to ``track.max_half_width``."""
+
+    @staticmethod
+    def from_array(
+        track: Track,
+        theta: _ArrayLike,
+        w_max: float | None = None,
+        channels: Sequence[str] | None = None,
+    ) -> GripMap:
+        """A map from θ values of shape ``(s_dim, 2·n_dim)`` or ``(C, s_dim, 2·n_dim)``;
+        ``channels`` names the C channels (default ``["theta"]``, or ``theta_0 …``). Wrong
+        shape, NaN or out-of-range values raise ValueError."""
+
+    @staticmethod
+    def from_function(
+        track: Track,
+        s_dim: int,
+        n_dim: int,
+        fn: Callable[[_F64, _F64], _ArrayLike],
+        w_max: float | None = None,
+    ) -> GripMap:
+        """A map from ``fn(s, n)``, called once with the cell-centre coordinates as two arrays
+        of shape ``(s_dim, 2·n_dim)``; it must return an array of that shape."""
+
+    @staticmethod
+    def plateau(
+        track: Track,
+        s_dim: int,
+        n_dim: int,
+        *,
+        half_width: float,
+        falloff: float,
+        n_ref: float | tuple[_ArrayLike, _ArrayLike] = 0.0,
+        peak: float = 1.0,
+        floor: float = 0.65,
+        w_max: float | None = None,
+    ) -> GripMap:
+        """The paper's Las Vegas ground truth: at each cell centre, with
+        ``d = |n − n_ref(s)|``, θ = ``peak`` for ``d ≤ half_width``, ``floor`` for
+        ``d ≥ half_width + falloff`` and linear in between. ``n_ref`` is a constant or a
+        periodic piecewise-linear line given by knots ``(s, n)`` (s strictly increasing in
+        ``[0, length)``)."""
+
+    @staticmethod
+    def random_field(
+        track: Track,
+        s_dim: int,
+        n_dim: int,
+        *,
+        seed: int,
+        corr_length: float,
+        mean: float = 0.85,
+        std: float = 0.08,
+        min: float = 0.5,
+        max: float = 1.0,
+        w_max: float | None = None,
+    ) -> GripMap:
+        """A smooth Gaussian random field (Gaussian correlation of length ``corr_length`` [m],
+        periodic in s), ``mean + std·f`` clipped to ``[min, max]``. The same seed gives a
+        bit-identical map."""
+
+    def with_zones(self, zones: Sequence[Zone]) -> GripMap:
+        """A new map with rectangular zones blended in, in order. Each zone is a dict with
+        exactly the keys ``s_start, s_end, n_min, n_max, value, soft`` (unknown or missing keys
+        raise ValueError). ``s_start > s_end`` wraps over the seam; ``soft`` [m] is the width of
+        the smoothstep edges (0: hard edges)."""
+
+    @overload
+    def lookup(self, s: _Num, n: _Num, channel: int = 0) -> float: ...
+    @overload
+    def lookup(self, s: _ArrayLike, n: _ArrayLike, channel: int = 0) -> _F64: ...
+    def lookup(self, s, n, channel=0):
+        """The paper's O(1) look-up: θ of the cell containing (s, n), with
+        ``i = ⌊wrap(s)/ds⌋``, ``j = ⌊(n + w_max)/dn⌋``, both clipped to the grid (points
+        beyond the band take the outermost cell)."""
+
+    @overload
+    def lookup_smooth(self, s: _Num, n: _Num) -> float: ...
+    @overload
+    def lookup_smooth(self, s: _ArrayLike, n: _ArrayLike) -> _F64: ...
+    def lookup_smooth(self, s, n):
+        """Bilinear interpolation between cell centres (channel 0): continuous, periodic in s,
+        held constant in n beyond the outermost centres."""
+
+    @overload
+    def lookup_smooth_grad(self, s: _Num, n: _Num) -> tuple[float, float, float]: ...
+    @overload
+    def lookup_smooth_grad(self, s: _ArrayLike, n: _ArrayLike) -> tuple[_F64, _F64, _F64]: ...
+    def lookup_smooth_grad(self, s, n):
+        """``(θ, ∂θ/∂s, ∂θ/∂n)`` of ``lookup_smooth``; ∂θ/∂n = 0 where n is clamped."""
+
+    @property
+    def theta(self) -> _F64:
+        """A copy of θ: shape ``(s_dim, 2·n_dim)``, or ``(C, s_dim, 2·n_dim)`` when C > 1."""
+    @property
+    def s_dim(self) -> int:
+        """Cells along s."""
+    @property
+    def n_dim(self) -> int:
+        """Cells on each side of the reference line (``2·n_dim`` across)."""
+    @property
+    def ds(self) -> float:
+        """Cell length along s, ``s_max / s_dim`` [m]."""
+    @property
+    def dn(self) -> float:
+        """Cell width across, ``w_max / n_dim`` [m]."""
+    @property
+    def w_max(self) -> float:
+        """Half-width of the lateral band [m]."""
+    @property
+    def s_max(self) -> float:
+        """Length covered along s (the lap length of the track) [m]."""
+    @property
+    def channels(self) -> list[str]:
+        """Channel names."""
+    @property
+    def n_channels(self) -> int:
+        """Number of channels."""
+    @property
+    def track_name(self) -> str:
+        """Name of the track the map was built for."""
+
+    def save(self, path: _Path) -> None:
+        """Writes the map as self-describing JSON (``load`` gives it back bit-exactly)."""
+
+    @staticmethod
+    def load(path: _Path, track: Track | None = None) -> GripMap:
+        """Reads a map written by ``save``. With ``track``, checks that ``s_max`` matches the
+        track length (ValueError otherwise)."""
+
+    def memory_report(self, track: Track) -> MemoryReport:
+        """Bytes of this map against Cartesian maps with square cells of side ``√(ds·dn)``:
+        a dense bounding-box raster and covered-cells-only storage with a k-d tree;
+        ``saving_* = 1 − frenet_bytes / cartesian_bytes``."""
+
+    def render_png(
+        self,
+        track: Track,
+        path: _Path,
+        width: int = 1200,
+        height: int = 900,
+        channel: int = 0,
+        theta_range: tuple[float, float] | None = None,
+    ) -> None:
+        """Renders ``track`` coloured by θ of ``channel`` to a PNG file (see ``render_png``)."""

@@ -1,0 +1,121 @@
+"""The ``griprace`` command line: ``griprace demo`` and ``griprace tracks``.
+
+Run as ``griprace ...`` (installed script), ``python -m griprace ...`` or
+``python -m griprace.cli ...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from typing import Sequence
+
+import numpy as np
+
+from . import GripMap, Track, __version__, builtin_tracks
+
+#: Ground-truth map of the demo (the Las Vegas-style map): plateau around the reference line.
+DEMO_PLATEAU = {"n_ref": 0.0, "half_width": 4.0, "falloff": 3.0, "peak": 1.0, "floor": 0.65}
+#: Target longitudinal cell size of the demo when --s-dim is not given [m].
+DEMO_DS = 2.0
+
+
+def demo_zone(length: float) -> dict:
+    """The demo's one low-grip zone: a slippery patch over the whole width, 60–70 % of the lap."""
+    return {
+        "s_start": 0.60 * length,
+        "s_end": 0.70 * length,
+        "n_min": -100.0,
+        "n_max": 100.0,
+        "value": 0.5,
+        "soft": 5.0,
+    }
+
+
+def build_demo_map(track: Track, s_dim: int, n_dim: int) -> GripMap:
+    """The demo GripMap: plateau (peak 1.0, floor 0.65) plus one low-grip zone."""
+    gm = GripMap.plateau(track, s_dim, n_dim, **DEMO_PLATEAU)
+    return gm.with_zones([demo_zone(track.length)])
+
+
+def _fmt_bytes(n: int) -> str:
+    if n >= 1 << 20:
+        return f"{n / (1 << 20):.2f} MiB"
+    return f"{n / 1024:.1f} KiB"
+
+
+def _summary(track: Track, gm: GripMap) -> list[str]:
+    nodes = track.nodes()
+    width = nodes["w_left"] - nodes["w_right"]
+    bank = np.degrees(nodes["phi"])
+    theta = gm.theta
+    mem = gm.memory_report(track)
+    return [
+        f"track        {track.name}",
+        f"length       {track.length:.3f} m ({track.n_nodes} nodes)",
+        f"width        {width.min():.2f} .. {width.max():.2f} m",
+        f"banking      {bank.min():.2f} .. {bank.max():.2f} deg",
+        f"z            {nodes['z'].min():.2f} .. {nodes['z'].max():.2f} m",
+        f"grid         {gm.s_dim} x {2 * gm.n_dim} cells (s_dim x 2*n_dim), w_max {gm.w_max:.2f} m",
+        f"ds, dn       {gm.ds:.3f} m, {gm.dn:.3f} m",
+        f"theta        {theta.min():.3f} .. {theta.max():.3f}",
+        f"memory       Frenet {mem['frenet_cells']:,} cells = {_fmt_bytes(mem['frenet_bytes'])}"
+        f" at {mem['cell_size_m']:.3f} m cells",
+        f"  vs bbox    Cartesian {mem['cartesian_bbox_cells']:,} cells ="
+        f" {_fmt_bytes(mem['cartesian_bbox_bytes'])} ({100 * mem['saving_vs_bbox']:.1f} % saved)",
+        f"  vs track   Cartesian {mem['cartesian_track_cells']:,} cells ="
+        f" {_fmt_bytes(mem['cartesian_track_bytes'])} ({100 * mem['saving_vs_track']:.1f} % saved)",
+    ]
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    track = Track.builtin(args.track)
+    s_dim = args.s_dim if args.s_dim is not None else max(1, math.ceil(track.length / DEMO_DS))
+    gm = build_demo_map(track, s_dim, args.n_dim)
+    for line in _summary(track, gm):
+        print(line)
+    out_dir = os.path.dirname(args.out)
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+    gm.render_png(track, args.out, width=args.width, height=args.height)
+    print(f"wrote        {args.out} ({args.width} x {args.height} px)")
+    return 0
+
+
+def cmd_tracks(_args: argparse.Namespace) -> int:
+    for name in builtin_tracks():
+        t = Track.builtin(name)
+        print(f"{name:<16} {t.length:10.3f} m  {t.n_nodes:6d} nodes")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="griprace", description="GripRace command line")
+    p.add_argument("--version", action="version", version=f"griprace {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("demo", help="build the demo GripMap on a built-in track and render it")
+    d.add_argument("--track", default="lvms_oval", help="built-in track (default: lvms_oval)")
+    d.add_argument("--out", default="gripmap.png", help="PNG to write (default: gripmap.png)")
+    d.add_argument("--s-dim", type=int, default=None, help=f"cells along s (default: length/{DEMO_DS:g} m)")
+    d.add_argument("--n-dim", type=int, default=32, help="cells per side across the track (default: 32)")
+    d.add_argument("--width", type=int, default=1200, help="image width in px")
+    d.add_argument("--height", type=int, default=900, help="image height in px")
+    d.set_defaults(func=cmd_demo)
+    t = sub.add_parser("tracks", help="list the built-in tracks")
+    t.set_defaults(func=cmd_tracks)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ValueError, OSError) as e:
+        print(f"griprace: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

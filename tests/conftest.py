@@ -1,0 +1,54 @@
+"""Shared fixtures of the Python test-suite.
+
+Test data (real public tracks) is never copied into the repository: it is read from
+``$GRIPRACE_DATA`` or from ``<repo>/../shared/data``. When it is missing the data tests are
+skipped with a reason on a developer machine and *fail* under CI (``CI`` set).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import griprace
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _data_root() -> Path:
+    env = os.environ.get("GRIPRACE_DATA")
+    return Path(env) if env else REPO.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> Path:
+    root = _data_root()
+    if not (root / "tum3d").is_dir():
+        msg = f"test data not found at {root} (set $GRIPRACE_DATA or provide ../shared/data)"
+        if os.environ.get("CI"):
+            pytest.fail(msg)
+        pytest.skip(msg)
+    return root
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def oval() -> griprace.Track:
+    return griprace.Track.builtin("lvms_oval")
+
+
+@pytest.fixture(scope="session")
+def lvms(data_dir: Path) -> griprace.Track:
+    return griprace.Track.from_file(str(data_dir / "tum3d" / "lvms_3d_smoothed.csv"))
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)

@@ -1,0 +1,102 @@
+"""The command line (`griprace demo`, `griprace tracks`), run in subprocesses."""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import griprace
+
+SUMMARY_KEYS = ["track", "length", "width", "banking", "z", "grid", "ds, dn", "theta", "memory", "wrote"]
+
+
+def run(*args: str, module: str = "griprace.cli") -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def png_size(path: Path):
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_demo(tmp_path):
+    out = tmp_path / "tmp" / "x.png"
+    r = run("demo", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    starts = [ln.split("  ")[0].strip() for ln in lines if not ln.startswith(" ")]
+    for key in SUMMARY_KEYS:
+        assert key in starts, (key, r.stdout)
+    text = r.stdout
+    track = griprace.Track.builtin("lvms_oval")
+    assert re.search(r"^track\s+lvms_oval$", text, re.M)
+    assert f"{track.length:.3f} m" in text
+    # the demo map: plateau peak 1.0, low-grip zone 0.5
+    m = re.search(r"^theta\s+([0-9.]+) \.\. ([0-9.]+)$", text, re.M)
+    assert m, text
+    assert float(m.group(1)) == pytest.approx(0.5, abs=1e-3)
+    assert float(m.group(2)) == pytest.approx(1.0, abs=1e-3)
+    assert re.search(r"^grid\s+\d+ x 64 cells", text, re.M)
+    assert "Cartesian" in text and "% saved" in text
+    assert png_size(out) == (1200, 900)
+
+
+def test_demo_options(tmp_path):
+    out = tmp_path / "rc.png"
+    r = run("demo", "--track", "road_course", "--out", str(out), "--s-dim", "500", "--n-dim", "10",
+            "--width", "400", "--height", "300")
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"^track\s+road_course$", r.stdout, re.M)
+    assert re.search(r"^grid\s+500 x 20 cells", r.stdout, re.M)
+    assert png_size(out) == (400, 300)
+
+
+def test_tracks():
+    r = run("tracks")
+    assert r.returncode == 0, r.stderr
+    names = [ln.split()[0] for ln in r.stdout.splitlines() if ln.strip()]
+    assert names == griprace.builtin_tracks()
+
+
+def test_python_m_griprace():
+    r = run("tracks", module="griprace")
+    assert r.returncode == 0, r.stderr
+    assert "lvms_oval" in r.stdout
+
+
+def test_unknown_track_fails_cleanly(tmp_path):
+    r = run("demo", "--track", "atlantis", "--out", str(tmp_path / "a.png"))
+    assert r.returncode == 2
+    assert "atlantis" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_no_command_is_usage_error():
+    r = run()
+    assert r.returncode == 2
+    assert "usage" in r.stderr
+
+
+def test_console_script_installed():
+    script = Path(sys.executable).with_name("griprace")
+    if not script.exists():
+        msg = f"console script not found next to {sys.executable}"
+        if os.environ.get("CI"):
+            pytest.fail(msg)
+        pytest.skip(msg)
+    r = subprocess.run([str(script), "tracks"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "lvms_oval" in r.stdout
