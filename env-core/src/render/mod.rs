@@ -5,7 +5,10 @@
 //! `[w_right(s), w_left(s)]` and coloured with a viridis-like perceptual colour map over
 //! `theta_range` (default: min..max of the channel). Both track edges are stroked in black and
 //! the reference line dashed. A vertical colour bar on the right runs from the minimum (bottom
-//! tick) to the maximum (top tick); tiny-skia has no text, so the range itself is not printed.
+//! tick) to the maximum (top tick), labelled with their values in a small built-in bitmap font
+//! ([`font`]); a caption in the top-left corner names the track, its length and the grid.
+
+pub mod font;
 
 use std::path::Path as FsPath;
 
@@ -176,7 +179,7 @@ fn draw(track: &Track, gm: Option<&GripMap>, o: &RenderOptions) -> Result<Pixmap
     let l = track.length();
     let m = o.margin_px as f64;
     let bar_space = if range.is_some() {
-        (BAR_W + BAR_GAP + TICK) as f64
+        bar_space(o) as f64
     } else {
         0.0
     };
@@ -247,8 +250,9 @@ fn draw(track: &Track, gm: Option<&GripMap>, o: &RenderOptions) -> Result<Pixmap
 
     if let (Some(gm), Some((lo, hi))) = (gm, range) {
         draw_cells(&mut pm, track, gm, o.channel, (lo, hi), &view);
-        draw_bar(&mut pm, o);
+        draw_bar(&mut pm, o, (lo, hi));
     }
+    draw_caption(&mut pm, track, gm, o);
 
     let edge_paint = paint_rgb([0, 0, 0], 255, true);
     let edge_stroke = Stroke {
@@ -340,10 +344,53 @@ fn draw_cells(
     }
 }
 
-fn draw_bar(pm: &mut Pixmap, o: &RenderOptions) {
+/// Font scale of the labels: 2 on images at least 800 px wide, else 1.
+fn label_scale(o: &RenderOptions) -> u32 {
+    if o.width >= 800 { 2 } else { 1 }
+}
+
+/// Width of the label column right of the colour bar's ticks.
+fn label_width(o: &RenderOptions) -> f32 {
+    let sc = label_scale(o);
+    (font::text_width("0.000", sc) + 4 * sc) as f32
+}
+
+/// Horizontal space taken by the colour bar, its ticks and labels.
+fn bar_space(o: &RenderOptions) -> f32 {
+    BAR_W + BAR_GAP + TICK + label_width(o)
+}
+
+fn draw_caption(pm: &mut Pixmap, track: &Track, gm: Option<&GripMap>, o: &RenderOptions) {
+    let sc = label_scale(o);
+    let paint = paint_rgb([0, 0, 0], 255, false);
+    let x = (o.margin_px as f32).max(4.0);
+    let line_h = ((font::GLYPH_H + 3) * sc) as f32;
+    let mut y = 4.0f32;
+    let mut lines = vec![format!("{}  L = {:.1} M", track.name(), track.length())];
+    if let Some(gm) = gm {
+        let g = gm.grid();
+        lines.push(format!(
+            "GRIPMAP {}: {} × {} CELLS, DS {:.2} M, DN {:.2} M",
+            gm.channels()
+                .get(o.channel)
+                .map(String::as_str)
+                .unwrap_or("?"),
+            g.s_dim,
+            g.n_lat(),
+            g.ds(),
+            g.dn()
+        ));
+    }
+    for line in lines {
+        font::draw_text(pm, &line, x, y, sc, &paint);
+        y += line_h;
+    }
+}
+
+fn draw_bar(pm: &mut Pixmap, o: &RenderOptions, (lo, hi): (f64, f64)) {
     let id = Transform::identity();
     let m = o.margin_px as f32;
-    let x0 = o.width as f32 - m - TICK - BAR_W;
+    let x0 = o.width as f32 - m - label_width(o) - TICK - BAR_W;
     let (top, bottom) = (
         m + 0.1 * (o.height as f32 - 2.0 * m),
         o.height as f32 - m - 0.1 * (o.height as f32 - 2.0 * m),
@@ -372,6 +419,22 @@ fn draw_bar(pm: &mut Pixmap, o: &RenderOptions) {
             pm.fill_rect(rect, &black, id, None);
         }
     }
+    let sc = label_scale(o);
+    let half = (font::GLYPH_H * sc) as f32 / 2.0;
+    let lx = x0 + BAR_W + TICK + 2.0 * sc as f32;
+    for (v, y) in [(hi, top), (0.5 * (lo + hi), top + 0.5 * h), (lo, top + h)] {
+        font::draw_text(pm, &format!("{v:.3}"), lx, y - half, sc, &black);
+    }
+    let title = "θ";
+    let tw = font::text_width(title, sc) as f32;
+    font::draw_text(
+        pm,
+        title,
+        x0 + 0.5 * (BAR_W - tw),
+        top - 6.0 - 2.0 * half,
+        sc,
+        &black,
+    );
 }
 
 /// Draws `track` (and `gm` over it, if given) top-down; see the [module docs](self).
@@ -451,16 +514,16 @@ mod tests {
             let k = 3 * (y * 400 + x);
             [img.rgb[k], img.rgb[k + 1], img.rgb[k + 2]]
         };
-        // Plot area 400 − 20 − 54 = 326 wide, 280 high → scale 280/220; centre (173, 150).
+        // Plot area 400 − 20 − bar_space wide, 280 high → scale 280/220.
         let scale = 280.0 / 220.0;
-        let (cx, cy) = (10.0 + 0.5 * (400.0 - 20.0 - 54.0), 150.0);
+        let (cx, cy) = (10.0 + 0.5 * (400.0 - 20.0 - bar_space(&o) as f64), 150.0);
         assert_eq!(px(cx as usize, cy as usize), [255, 255, 255]);
         // On the +x axis: the outer half (n < 0, θ = 0) at r = 105, the inner at r = 95.
         let at_r = |r: f64| px((cx + r * scale) as usize, cy as usize);
         assert_eq!(at_r(105.0), colormap(0.0));
         assert_eq!(at_r(95.0), colormap(1.0));
         // The colour bar: top is the maximum colour, bottom the minimum.
-        let bx = 400 - 10 - 8 - 11;
+        let bx = 400 - 10 - label_width(&o) as usize - 8 - 11;
         // Bar rows 38..262 (10 % of the plot height free above and below).
         assert_eq!(px(bx, 38), colormap(1.0 - 0.5 / 224.0));
         assert_eq!(px(bx, 261), colormap(0.5 / 224.0));
