@@ -1,29 +1,17 @@
 //! Property and error tests of the GripMap (look-up formula, smooth look-up, files, builders).
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 use griprace_env_core::Error;
 use griprace_env_core::gripmap::{
     Grid, GripMap, Plateau, RandomField, RefLine, THETA_MAX, THETA_MIN, Zone,
 };
-use griprace_env_core::track::{Origin, Track, TrackNodes};
+use griprace_env_core::track::Track;
 use proptest::prelude::*;
 
 /// A flat circle of radius `r` with `nodes` segments and edges at ±`w` m.
 fn circle(r: f64, nodes: usize, w: f64) -> Track {
-    let mut t = TrackNodes::with_rows(nodes + 1);
-    for k in 0..=nodes {
-        let phi = TAU * k as f64 / nodes as f64;
-        t.s[k] = r * phi;
-        t.x[k] = r * phi.cos();
-        t.y[k] = r * phi.sin();
-        t.theta[k] = phi + PI / 2.0;
-        t.dtheta[k] = 1.0 / r;
-        t.w_left[k] = w;
-        t.w_right[k] = -w;
-    }
-    t.omega_from_euler();
-    Track::from_nodes("circle", t, Origin::named("test:circle")).unwrap()
+    Track::circle(r, nodes, w).unwrap()
 }
 
 /// The paper's index formula, written out independently of the crate.

@@ -91,3 +91,24 @@ proptest! {
         prop_assert_eq!(t.to_frenet(p), t.to_frenet_exhaustive(p));
     }
 }
+
+#[test]
+fn circle_is_the_analytic_track() {
+    let t = Track::circle(100.0, 360, 6.0).unwrap();
+    assert!((t.length() - 200.0 * std::f64::consts::PI).abs() < 1e-9);
+    let f = t.to_frenet([0.0, 104.0, 0.0]);
+    // (0, 104) lies a quarter lap on, 4 m outside the centre line (right of travel).
+    assert!(
+        (f.s - t.length() / 4.0).abs() < 1e-6 && (f.n + 4.0).abs() < 1e-3,
+        "{f:?}"
+    );
+    assert!((t.curvature(10.0) - 0.01).abs() < 1e-12);
+    assert!(Track::circle(-1.0, 10, 1.0).is_err());
+    assert!(Track::circle(10.0, 2, 1.0).is_err());
+    assert!(
+        Track::circle(10.0, 20, 10.0)
+            .unwrap_err()
+            .to_string()
+            .contains("half_width")
+    );
+}

@@ -476,24 +476,9 @@ pub fn save_png(
 mod tests {
     use super::*;
     use crate::gripmap::Grid;
-    use crate::track::{Origin, TrackNodes};
-    use std::f64::consts::{PI, TAU};
 
     fn circle(r: f64, w: f64) -> Track {
-        let nodes = 400;
-        let mut t = TrackNodes::with_rows(nodes + 1);
-        for k in 0..=nodes {
-            let phi = TAU * k as f64 / nodes as f64;
-            t.s[k] = r * phi;
-            t.x[k] = r * phi.cos();
-            t.y[k] = r * phi.sin();
-            t.theta[k] = phi + PI / 2.0;
-            t.dtheta[k] = 1.0 / r;
-            t.w_left[k] = w;
-            t.w_right[k] = -w;
-        }
-        t.omega_from_euler();
-        Track::from_nodes("circle", t, Origin::named("test")).unwrap()
+        Track::circle(r, 400, w).unwrap()
     }
 
     #[test]

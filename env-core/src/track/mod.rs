@@ -616,6 +616,34 @@ impl Track {
         (at(wl), at(wr))
     }
 
+    /// A flat circle of `radius` m, counter-clockwise, centred on the origin and starting at
+    /// (radius, 0), with `segments` segments and edges at ±`half_width` m: the analytic test track.
+    pub fn circle(radius: f64, segments: usize, half_width: f64) -> Result<Track> {
+        if !(radius.is_finite() && radius > 0.0) || segments < 3 {
+            return Err(Error::invalid(format!(
+                "circle needs radius > 0 and at least 3 segments, got radius {radius} and {segments} segments"
+            )));
+        }
+        if !(half_width.is_finite() && half_width > 0.0 && half_width < radius) {
+            return Err(Error::invalid(format!(
+                "circle half_width must lie in (0, radius = {radius}), got {half_width}"
+            )));
+        }
+        let mut t = TrackNodes::with_rows(segments + 1);
+        for k in 0..=segments {
+            let a = std::f64::consts::TAU * k as f64 / segments as f64;
+            t.s[k] = radius * a;
+            (t.y[k], t.x[k]) = (radius * a.sin(), radius * a.cos());
+            t.theta[k] = a + std::f64::consts::FRAC_PI_2;
+            t.dtheta[k] = 1.0 / radius;
+            t.w_left[k] = half_width;
+            t.w_right[k] = -half_width;
+        }
+        (t.x[segments], t.y[segments]) = (t.x[0], t.y[0]);
+        t.omega_from_euler();
+        Track::from_nodes("circle", t, Origin::named("circle"))
+    }
+
     /// Returns a copy renamed.
     pub fn with_name(mut self, name: &str) -> Self {
         self.name = name.to_string();

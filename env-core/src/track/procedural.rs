@@ -548,26 +548,35 @@ fn parse(text: &str, path: &str) -> Result<Spec> {
                 ));
             }
         };
-        let bank = match num(&sg.bank_deg) {
-            None => 0.0,
-            Some((b, _)) if b.is_finite() && b.abs() < 45.0 => b,
-            Some((b, l)) => {
-                return Err(fe(
+        // An optional field that must pass `ok`; `expect` states the range in the error.
+        let checked = |f: &Option<Spanned<f64>>,
+                       field: &str,
+                       ok: fn(f64) -> bool,
+                       expect: &str|
+         -> Result<Option<f64>> {
+            match num(f) {
+                None => Ok(None),
+                Some((v, _)) if v.is_finite() && ok(v) => Ok(Some(v)),
+                Some((v, l)) => Err(fe(
                     l,
-                    format!("`bank_deg` = {b} is out of range (expected |bank_deg| < 45)"),
-                ));
+                    format!("`{field}` = {v} is out of range (expected {expect})"),
+                )),
             }
         };
-        let grade = match num(&sg.grade_pct) {
-            None => 0.0,
-            Some((g, _)) if g.is_finite() && g.abs() < 30.0 => g,
-            Some((g, l)) => {
-                return Err(fe(
-                    l,
-                    format!("`grade_pct` = {g} is out of range (expected |grade_pct| < 30)"),
-                ));
-            }
-        };
+        let bank = checked(
+            &sg.bank_deg,
+            "bank_deg",
+            |b| b.abs() < 45.0,
+            "|bank_deg| < 45",
+        )?
+        .unwrap_or(0.0);
+        let grade = checked(
+            &sg.grade_pct,
+            "grade_pct",
+            |g| g.abs() < 30.0,
+            "|grade_pct| < 30",
+        )?
+        .unwrap_or(0.0);
         let width = match num(&sg.width) {
             None => default_width,
             Some((w, _)) if w.is_finite() && w > 0.0 => Some(w),
@@ -600,11 +609,8 @@ fn parse(text: &str, path: &str) -> Result<Spec> {
                 ));
             }
         }
-        let trans = match num(&sg.transition) {
-            None => transition,
-            Some((t, _)) if t.is_finite() && t >= 0.0 => t,
-            Some((t, l)) => return Err(fe(l, format!("`transition` = {t} must be ≥ 0 m"))),
-        };
+        let trans =
+            checked(&sg.transition, "transition", |t| t >= 0.0, "≥ 0 m")?.unwrap_or(transition);
         let mu = -(grade / 100.0).atan();
         let phi = -bank.to_radians();
         segs.push(Seg {
