@@ -9,6 +9,7 @@ pub mod error;
 pub mod gripmap;
 pub mod render;
 pub mod track;
+pub mod vehicle;
 
 pub use error::{Error, Result};
 pub use gripmap::GripMap;
