@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod gg;
 pub mod gripmap;
 pub mod render;
 pub mod track;

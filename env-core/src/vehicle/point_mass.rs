@@ -1,0 +1,1 @@
+//! The point-mass car (`vehicle-dynamics.md` §6).

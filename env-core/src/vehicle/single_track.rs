@@ -1,0 +1,1 @@
+//! The dynamic single-track car with Pacejka tyres (`vehicle-dynamics.md` §3–5).
