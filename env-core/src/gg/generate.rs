@@ -1,0 +1,1 @@
+//! Generation of the g-g-g-v tables from vehicle parameters (quasi-steady double track).
