@@ -30,13 +30,6 @@ const LOCAL_WALK: usize = 64;
 const LOCAL_ACCEPT_OUTSIDE: f64 = 2.0;
 
 impl Track {
-    /// f(s) = (X − p(s))·t(s): zero where X lies in the normal plane of the reference line.
-    #[inline]
-    fn tangential(&self, x: [f64; 3], i: usize, w: f64) -> f64 {
-        let (p, [t, _, _]) = self.point_frame_at(i, w);
-        dot(sub(x, p), t)
-    }
-
     #[inline]
     fn node_tangential(&self, x: [f64; 3], i: usize) -> f64 {
         let n = self.nodes();
@@ -44,40 +37,54 @@ impl Track {
         dot(sub(x, p), self.node_t[i])
     }
 
-    /// Root of f on segment `i`, given f(0) = fa ≥ 0 > f(1) = fb (Illinois false position).
+    /// f(w) and df/dw on segment `i` (only θ and μ enter the tangent).
+    #[inline]
+    fn tangential_with_slope(&self, x: [f64; 3], i: usize, w: f64) -> (f64, f64) {
+        let n = self.nodes();
+        let lerp = |c: &[f64]| (c[i] + w * (c[i + 1] - c[i]), c[i + 1] - c[i]);
+        let (px, dpx) = lerp(&n.x);
+        let (py, dpy) = lerp(&n.y);
+        let (pz, dpz) = lerp(&n.z);
+        let (th, dth) = lerp(&n.theta);
+        let (mu, dmu) = lerp(&n.mu);
+        let (st, ct) = th.sin_cos();
+        let (sm, cm) = mu.sin_cos();
+        let t = [ct * cm, st * cm, -sm];
+        let dt = [
+            -st * cm * dth - ct * sm * dmu,
+            ct * cm * dth - st * sm * dmu,
+            -cm * dmu,
+        ];
+        let d = [x[0] - px, x[1] - py, x[2] - pz];
+        let f = dot(d, t);
+        let df = -dot([dpx, dpy, dpz], t) + dot(d, dt);
+        (f, df)
+    }
+
+    /// Root of f on segment `i`, given f(0) = fa ≥ 0 > f(1) = fb: Newton steps from the secant
+    /// estimate, kept inside a shrinking bracket (bisection when a step leaves it).
     fn solve_segment(&self, x: [f64; 3], i: usize, fa: f64, fb: f64) -> (Frenet, f64) {
-        let (mut a, mut b, mut fa, mut fb) = (0.0f64, 1.0f64, fa, fb);
         let seg = self.nodes().s[i + 1] - self.nodes().s[i];
-        let mut w = 0.0;
-        let mut side = 0i8;
-        if fa == 0.0 {
-            w = 0.0;
-        } else {
-            for _ in 0..100 {
-                w = (a * fb - b * fa) / (fb - fa);
-                if !(w > a && w < b) {
-                    w = 0.5 * (a + b);
-                }
-                let fw = self.tangential(x, i, w);
-                if fw == 0.0 || (b - a) * seg < 1e-10 {
+        let (mut a, mut b) = (0.0f64, 1.0f64);
+        let mut w = if fa == 0.0 { 0.0 } else { fa / (fa - fb) };
+        if fa != 0.0 {
+            for _ in 0..60 {
+                let (fw, dfw) = self.tangential_with_slope(x, i, w);
+                if fw == 0.0 {
                     break;
                 }
-                if (fw > 0.0) == (fa > 0.0) {
+                if fw > 0.0 {
                     a = w;
-                    fa = fw;
-                    if side == 1 {
-                        fb *= 0.5;
-                    }
-                    side = 1;
                 } else {
                     b = w;
-                    fb = fw;
-                    if side == -1 {
-                        fa *= 0.5;
-                    }
-                    side = -1;
                 }
-                if fw.abs() < 1e-12 {
+                let mut next = w - fw / dfw;
+                if !(next > a && next < b) {
+                    next = 0.5 * (a + b);
+                }
+                let step = (next - w).abs();
+                w = next;
+                if step * seg < 1e-10 || (b - a) * seg < 1e-10 {
                     break;
                 }
             }
