@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod errors;
+mod gg;
 mod gripmap;
 mod render;
 mod track;
@@ -17,6 +18,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<gripmap::PyGripMap>()?;
     m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(gripmap::render_png, m)?)?;
+    m.add_function(wrap_pyfunction!(gg::load_gg, m)?)?;
+    m.add_function(wrap_pyfunction!(gg::generate_gg, m)?)?;
     m.add("THETA_MIN", griprace_env_core::gripmap::THETA_MIN)?;
     m.add("THETA_MAX", griprace_env_core::gripmap::THETA_MAX)?;
     Ok(())

@@ -11,7 +11,7 @@ Numeric convention of every method: scalar inputs give Python floats, array inpu
 shape, broadcast together) give float64 numpy arrays of the broadcast shape.
 """
 
-from ._core import GripMap, Track, builtin_tracks, render_png
+from ._core import GripMap, Track, builtin_tracks, generate_gg, load_gg, render_png
 from ._core import __version__ as _core_version
 
 __version__ = "0.1.0"
@@ -26,4 +26,12 @@ if _core_version != __version__:  # pragma: no cover - only on a stale editable 
         stacklevel=2,
     )
 
-__all__ = ["GripMap", "Track", "builtin_tracks", "render_png", "__version__"]
+__all__ = [
+    "GripMap",
+    "Track",
+    "builtin_tracks",
+    "generate_gg",
+    "load_gg",
+    "render_png",
+    "__version__",
+]

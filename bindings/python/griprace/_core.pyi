@@ -9,7 +9,7 @@ file and the line, and invalid arguments).
 """
 
 from os import PathLike
-from typing import Callable, Literal, Sequence, TypedDict, overload
+from typing import Any, Callable, Literal, Sequence, TypedDict, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -51,6 +51,30 @@ class MemoryReport(TypedDict):
 
 def builtin_tracks() -> list[str]:
     """Names of the built-in tracks (at least ``"lvms_oval"`` and ``"road_course"``)."""
+
+def load_gg(dir: _Path, *, repair: bool = False) -> dict[str, Any]:
+    """Loads the eight velocity-frame g-g-g-v tables (``.npy``) of ``dir``: a dict with ``v``
+    (nv,), ``g`` (ng,), ``alpha`` (na,), ``rho`` (nv, ng, na), ``ax_max``, ``ax_min``,
+    ``ay_max``, ``p`` (nv, ng) and ``repairs`` (a list of ``(iv, ig, field, old, new, reason)``
+    when ``repair`` is set: the known a_x,max outliers of the shipped AV21 tables, fixed)."""
+
+def generate_gg(
+    *,
+    vehicle: _Path | None = None,
+    out_dir: _Path | None = None,
+    v: Sequence[float] | None = None,
+    g: Sequence[float] | None = None,
+    n_alpha: int = 250,
+    theta: float = 1.0,
+    threads: int | None = None,
+    reference: _Path | None = None,
+) -> dict[str, Any]:
+    """Generates the g-g-g-v tables of a vehicle (TOML parameter file; default the embedded
+    Dallara AV21) on the grid ``v`` × ``g`` × ``n_alpha`` (default: the shipped 20 × 20 × 250
+    grid), in parallel. Returns the tables as :func:`load_gg` does, plus ``failed`` (rays that
+    did not converge) and ``seconds``; writes them to ``out_dir`` as ``.npy`` when given;
+    with ``reference`` (a table directory on the same grid) also ``rms_rel``, ``worst_rel`` and
+    ``worst_cell`` of ρ."""
 
 def render_png(
     track: Track,

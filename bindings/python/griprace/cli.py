@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import GripMap, Track, __version__, builtin_tracks
+from . import GripMap, Track, __version__, builtin_tracks, generate_gg
 
 #: Ground-truth map of the demo (the Las Vegas-style map): plateau around the reference line.
 DEMO_PLATEAU = {"n_ref": 0.0, "half_width": 4.0, "falloff": 3.0, "peak": 1.0, "floor": 0.65}
@@ -91,6 +91,35 @@ def cmd_tracks(_args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_gg(args: argparse.Namespace) -> int:
+    v = [float(x) for x in args.v.split(",")] if args.v else None
+    g = [float(x) for x in args.g.split(",")] if args.g else None
+    res = generate_gg(
+        vehicle=args.vehicle,
+        out_dir=args.out,
+        v=v,
+        g=g,
+        n_alpha=args.n_alpha,
+        theta=args.theta,
+        threads=args.threads,
+        reference=args.compare,
+    )
+    rho = res["rho"]
+    print(f"vehicle      {args.vehicle or 'builtin:av21'}")
+    print(f"grid         {rho.shape[0]} V x {rho.shape[1]} g x {rho.shape[2]} alpha")
+    print(f"time         {res['seconds']:.2f} s ({res['failed']} rays failed)")
+    print(f"rho          {rho.min():.3f} .. {rho.max():.3f} m/s^2")
+    if "rms_rel" in res:
+        iv, ig, ia = res["worst_cell"]
+        print(
+            f"vs reference RMS {100 * res['rms_rel']:.2f} %, worst {100 * res['worst_rel']:.1f} % "
+            f"at V={res['v'][iv]:.2f}, g={res['g'][ig]:.3f}, alpha={res['alpha'][ia]:.4f}"
+        )
+    if args.out:
+        print(f"wrote        {args.out}/*.npy")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="griprace", description="GripRace command line")
     p.add_argument("--version", action="version", version=f"griprace {__version__}")
@@ -105,6 +134,16 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
     t = sub.add_parser("tracks", help="list the built-in tracks")
     t.set_defaults(func=cmd_tracks)
+    gg = sub.add_parser("gg", help="generate the g-g-g-v tables of a vehicle (.npy)")
+    gg.add_argument("--vehicle", default=None, help="vehicle TOML file (default: the embedded AV21)")
+    gg.add_argument("--out", default=None, help="directory to write the eight .npy tables to")
+    gg.add_argument("--v", default=None, help="comma-separated speeds [m/s] (default: 20 from 10 to 90)")
+    gg.add_argument("--g", default=None, help="comma-separated g-tilde values [m/s^2] (default: 20 from 0.5 g to 3.5 g)")
+    gg.add_argument("--n-alpha", type=int, default=250, help="polar angles (default: 250)")
+    gg.add_argument("--theta", type=float, default=1.0, help="grip factor of the tyres (default: 1)")
+    gg.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    gg.add_argument("--compare", default=None, help="reference table directory on the same grid")
+    gg.set_defaults(func=cmd_gg)
     return p
 
 
