@@ -10,7 +10,7 @@ use griprace_env_core::gg::{Edge, GgLookup, GgTables};
 use griprace_env_core::gripmap::Grid;
 use griprace_env_core::track::{Origin, TrackNodes};
 use griprace_env_core::vehicle::single_track::{
-    SingleTrackCar, SingleTrackCommand, SingleTrackConfig, SingleTrackState,
+    SingleTrackCar, SingleTrackCommand, SingleTrackConfig, SingleTrackState, Substepping,
 };
 use griprace_env_core::vehicle::{G, VehicleParams};
 use griprace_env_core::{GripMap, Track};
@@ -635,14 +635,20 @@ fn v19_locked_wheels_and_slide_floor() {
     }
 }
 
-/// 5 s slalom at 30 m/s with `substeps` RK4 sub-steps.
+/// The fixed-step configuration with `substeps` RK4 sub-steps per control step.
+fn fixed(substeps: usize) -> SingleTrackConfig {
+    SingleTrackConfig {
+        substepping: Substepping::Fixed,
+        substeps,
+        ..Default::default()
+    }
+}
+
+/// 5 s slalom at 30 m/s with `substeps` fixed RK4 sub-steps.
 fn slalom(substeps: usize) -> SingleTrackState {
     let track = plane();
     let map = uniform(&track, 1.0);
-    let cfg = SingleTrackConfig {
-        substeps,
-        ..Default::default()
-    };
+    let cfg = fixed(substeps);
     let mut c = car(av21(), cfg, rolling(30.0));
     for j in 0..500 {
         let t = j as f64 * DT;
@@ -956,4 +962,147 @@ fn two_channel_map_feeds_lmux_and_lmuy() {
     };
     let mut c = car(av21(), cfg, rolling(20.0));
     assert!(c.refresh(&track, &map, None).is_err());
+}
+
+/// Sub-step count of the first adaptive step from straight rolling at `v` on a plane.
+fn first_substeps(v: f64) -> usize {
+    let track = plane();
+    let map = uniform(&track, 1.0);
+    let mut c = car(av21(), SingleTrackConfig::default(), rolling(v));
+    c.step(&track, &map, None, SingleTrackCommand::signed(0.0, 0.2), DT)
+        .unwrap();
+    c.last_substeps()
+}
+
+#[test]
+fn adaptive_substeps_fall_with_speed() {
+    assert_eq!(
+        SingleTrackConfig::default().substepping,
+        Substepping::Adaptive
+    );
+    let speeds = [0.0, 2.0, 4.0, 6.0, 10.0, 20.0, 40.0, 60.0, 90.0];
+    let n: Vec<usize> = speeds.iter().map(|&v| first_substeps(v)).collect();
+    eprintln!("adaptive sub-steps at {speeds:?} m/s: {n:?}");
+    // Low speed (standing start, stopping, kinematic blend): the reference 0.5 ms step.
+    assert_eq!(&n[..3], &[20, 20, 20]);
+    assert!(n.windows(2).all(|w| w[1] <= w[0]), "{n:?}");
+    assert!(n[4] < 20 && n[4] > 3, "{n:?}");
+    assert!(n[6] <= 3 && n[8] <= 3 && n[8] >= 2, "{n:?}");
+    // The fixed mode keeps its count.
+    let track = plane();
+    let map = uniform(&track, 1.0);
+    let mut c = car(av21(), fixed(20), rolling(60.0));
+    c.step(&track, &map, None, SingleTrackCommand::default(), DT)
+        .unwrap();
+    assert_eq!(c.last_substeps(), 20);
+    // The count scales with dt (same sub-step bounds).
+    let mut c = car(av21(), SingleTrackConfig::default(), rolling(1.0));
+    c.step(&track, &map, None, SingleTrackCommand::default(), 0.05)
+        .unwrap();
+    assert_eq!(c.last_substeps(), 100);
+}
+
+/// 5 s on lvms_oval holding `v` with a line-keeping driver under a non-uniform GripMap:
+/// (distance travelled, final state, mean sub-steps).
+fn oval_run(cfg: SingleTrackConfig, v: f64, s0: f64) -> (f64, SingleTrackState, f64) {
+    let track = griprace_env_core::track::builtin::get("lvms_oval").unwrap();
+    let grid = Grid::for_track(&track, (track.length() / 1.0) as usize, 10, None).unwrap();
+    let map = GripMap::from_fn(grid, |s, n| 0.9 + 0.08 * (0.05 * s + 0.7 * n).sin()).unwrap();
+    let mut st = SingleTrackState::rolling(s0, 0.0, v, 0.30);
+    st.r = v * track.sample(s0).omega_z;
+    let mut c = car(av21(), cfg, st);
+    let (mut integ, mut dist, mut subs) = (0.0, 0.0, 0usize);
+    for _ in 0..500 {
+        let s = *c.state();
+        let e = v - s.vx;
+        integ += e * DT;
+        let cmd = SingleTrackCommand {
+            steer: 2.971 * track.sample(s.s).omega_z
+                - 0.004 * s.n
+                - 0.08 * (s.chi + s.vy.atan2(s.vx)),
+            throttle: (0.3 + 0.3 * e + 0.3 * integ).clamp(0.0, 1.0),
+            brake: 0.0,
+        };
+        c.step(&track, &map, None, cmd, DT).unwrap();
+        let ds = c.state().s - s.s;
+        dist += if ds < -0.5 * track.length() {
+            ds + track.length()
+        } else {
+            ds
+        };
+        subs += c.last_substeps();
+        assert!(!c.state().spun);
+    }
+    (dist, *c.state(), subs as f64 / 500.0)
+}
+
+#[test]
+fn adaptive_agrees_with_fixed_at_racing_speed() {
+    for (v, s0) in [(80.0, 0.0), (60.0, 300.0), (40.0, 900.0)] {
+        let (dr, r, _) = oval_run(fixed(20), v, s0);
+        let (da, a, mean) = oval_run(SingleTrackConfig::default(), v, s0);
+        let dpos = ((da - dr).powi(2) + (a.n - r.n).powi(2)).sqrt();
+        eprintln!(
+            "lvms_oval {v} m/s, 5 s: adaptive (mean {mean:.2} sub-steps) vs fixed 0.5 ms: Δpos {dpos:.2e} m, Δv_x {:.2e}, Δv_y {:.2e}, Δω_r {:.2e}",
+            a.vx - r.vx,
+            a.vy - r.vy,
+            a.omega_r - r.omega_r
+        );
+        assert!(dpos < 0.03, "{v}: {dpos}");
+        assert!((a.vx - r.vx).abs() < 0.05 && (a.vy - r.vy).abs() < 0.05);
+        assert!((a.r - r.r).abs() < 0.01 && (a.chi - r.chi).abs() < 1e-3);
+        assert!(mean <= 3.0, "{mean}");
+    }
+}
+
+#[test]
+fn adaptive_standing_start_and_stop_match_fixed() {
+    let track = plane();
+    let map = uniform(&track, 1.0);
+    let run = |cfg: SingleTrackConfig| {
+        let mut c = car(av21(), cfg, rolling(0.0));
+        for _ in 0..300 {
+            c.step(&track, &map, None, SingleTrackCommand::signed(0.0, 1.0), DT)
+                .unwrap();
+        }
+        let launched = *c.state();
+        let mut prev = launched.vx;
+        let mut max_n = 0;
+        let mut min_n = usize::MAX;
+        let mut first_rise: f64 = 0.0;
+        for j in 0..600 {
+            c.step(
+                &track,
+                &map,
+                None,
+                SingleTrackCommand::signed(0.0, -0.5),
+                DT,
+            )
+            .unwrap();
+            let vx = c.state().vx;
+            if j < 50 {
+                // The rear wheel still spins past its peak from the launch: braking it back
+                // towards the peak briefly raises the drive force (in both modes).
+                first_rise = first_rise.max(vx - prev);
+            } else {
+                // No jitter: braking then decelerates monotonically down to rest.
+                assert!(vx <= prev + 1e-9, "{j}: {vx} after {prev}");
+            }
+            prev = vx;
+            max_n = max_n.max(c.last_substeps());
+            min_n = min_n.min(c.last_substeps());
+        }
+        (launched, *c.state(), min_n, max_n, first_rise)
+    };
+    let (la, sa, lo, hi, ra) = run(SingleTrackConfig::default());
+    let (lf, sf, _, _, rf) = run(fixed(20));
+    eprintln!("first 0.5 s of braking: largest v_x rise adaptive {ra:.4e}, fixed {rf:.4e} m/s");
+    assert!((ra - rf).abs() < 0.01, "{ra} {rf}");
+    eprintln!(
+        "standing start 3 s: adaptive {:.4} m/s, {:.3} m / fixed {:.4} m/s, {:.3} m; stopped after {:.3} / {:.3} m; sub-steps {lo}…{hi}",
+        la.vx, la.s, lf.vx, lf.s, sa.s, sf.s
+    );
+    assert!((la.vx - lf.vx).abs() < 0.05 && (la.s - lf.s).abs() < 0.05);
+    assert!(sa.vx.abs() < 1e-3 && (sa.s - sf.s).abs() < 0.1);
+    assert!(lo < hi && hi == 20, "{lo} {hi}");
 }

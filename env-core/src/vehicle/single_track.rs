@@ -29,11 +29,38 @@ pub const STEER_HISTORY: usize = 32;
 /// Tyre order used by every per-tyre array: front-left, front-right, rear-left, rear-right.
 pub const TIRE_NAMES: [&str; 4] = ["fl", "fr", "rl", "rr"];
 
+/// How many RK4 sub-steps a control step takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Substepping {
+    /// Always [`SingleTrackConfig::substeps`] sub-steps (the §4 reference: 20 at 10 ms).
+    Fixed,
+    /// A deterministic, state-dependent count chosen at the start of each control step from a
+    /// conservative stability estimate λ of the stiffest mode (the wheel-speed mode, §4):
+    /// `n = clamp(ceil(dt·λ / stability_factor), ceil(dt / max_substep), ceil(dt / min_substep))`,
+    /// and the finest count below `adaptive_speed` (standing starts, stopping, the kinematic
+    /// blend of §3.9).
+    #[default]
+    Adaptive,
+}
+
 /// Model options, numerical settings and the loss-of-control thresholds (§3–5).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SingleTrackConfig {
-    /// RK4 sub-steps per control step (20 at a 10 ms step = 0.5 ms, §4).
+    /// Fixed or adaptive sub-step count (default adaptive).
+    pub substepping: Substepping,
+    /// RK4 sub-steps per control step in [`Substepping::Fixed`] mode (20 at a 10 ms step =
+    /// 0.5 ms, §4); unused in adaptive mode.
     pub substeps: usize,
+    /// Adaptive mode: target |λ·h| of the stiffest mode, well inside RK4's real-axis stability
+    /// limit 2.785.
+    pub stability_factor: f64,
+    /// Adaptive mode: the smallest sub-step [s] (the §4 reference step 0.5 ms).
+    pub min_substep: f64,
+    /// Adaptive mode: the largest sub-step [s] (accuracy of the slow chassis modes).
+    pub max_substep: f64,
+    /// Adaptive mode: below this speed (or wheel rolling speed) [m/s] the finest sub-step
+    /// `min_substep` is used.
+    pub adaptive_speed: f64,
     /// `true`: the tyre velocities and yaw moments use the track width (planar double track);
     /// `false`: pure single-track kinematics (left/right tyres share slips, not loads).
     pub track_width_kinematics: bool,
@@ -97,7 +124,12 @@ pub struct SingleTrackConfig {
 impl Default for SingleTrackConfig {
     fn default() -> Self {
         SingleTrackConfig {
+            substepping: Substepping::Adaptive,
             substeps: 20,
+            stability_factor: 2.0,
+            min_substep: 0.5e-3,
+            max_substep: 5e-3,
+            adaptive_speed: 5.0,
             track_width_kinematics: false,
             wheel_speed_dynamics: true,
             governor: false,
@@ -141,6 +173,9 @@ impl SingleTrackConfig {
         }
         let pos = [
             ("v_sigma", self.v_sigma),
+            ("stability_factor", self.stability_factor),
+            ("min_substep", self.min_substep),
+            ("max_substep", self.max_substep),
             ("omega_eps", self.omega_eps),
             ("brake_omega_scale", self.brake_omega_scale),
             ("tau_load_transfer", self.tau_load_transfer),
@@ -159,6 +194,7 @@ impl SingleTrackConfig {
         }
         let nonneg = [
             ("steer_delay", self.steer_delay),
+            ("adaptive_speed", self.adaptive_speed),
             ("blend_speed", self.blend_speed),
             ("detect_speed", self.detect_speed),
             ("slide_beta", self.slide_beta),
@@ -174,6 +210,18 @@ impl SingleTrackConfig {
                     "single_track.{name} = {v} must be finite and ≥ 0"
                 )));
             }
+        }
+        if self.stability_factor > 2.78 {
+            return Err(Error::invalid(format!(
+                "single_track.stability_factor = {} must be ≤ 2.78 (RK4 stability limit)",
+                self.stability_factor
+            )));
+        }
+        if self.min_substep > self.max_substep {
+            return Err(Error::invalid(format!(
+                "single_track.min_substep = {} must be ≤ max_substep = {}",
+                self.min_substep, self.max_substep
+            )));
         }
         if !self.reverse_speed.is_finite() || self.reverse_speed > 0.0 {
             return Err(Error::invalid(format!(
@@ -479,6 +527,11 @@ struct In {
 struct Out {
     tires: TireDiagnostics,
     states: [Option<TireState>; 4],
+    /// Wheel-frame contact-patch velocities (u_i, w_i) [m/s].
+    u: [f64; 4],
+    w: [f64; 4],
+    /// Weight of the dynamic model in the low-speed blend (§3.9).
+    blend: f64,
     /// Body-frame apparent accelerations (blended) [m/s²].
     ax_t: f64,
     ay_t: f64,
@@ -507,6 +560,7 @@ pub struct SingleTrackCar {
     signals: CarSignals,
     tires: TireDiagnostics,
     last_cmd: SingleTrackCommand,
+    last_substeps: usize,
 }
 
 impl SingleTrackCar {
@@ -586,6 +640,7 @@ impl SingleTrackCar {
                 steer: start.delta,
                 ..Default::default()
             },
+            last_substeps: 0,
         })
     }
 
@@ -619,6 +674,12 @@ impl SingleTrackCar {
         &self.cfg
     }
 
+    /// RK4 sub-steps taken by the last successful [`SingleTrackCar::step`] (0 before the
+    /// first step).
+    pub fn last_substeps(&self) -> usize {
+        self.last_substeps
+    }
+
     fn channels(&self, truth: &GripMap) -> Result<(usize, usize)> {
         let pick = |c: Option<usize>, name: &str| -> Result<usize> {
             match c {
@@ -636,10 +697,12 @@ impl SingleTrackCar {
         ))
     }
 
-    /// Advances the car by `dt` seconds with `cmd` held (RK4, `substeps` sub-steps) on `track`
-    /// under the ground-truth `truth` map; `belief` (if any) only feeds the belief signals.
-    /// A non-finite command or `dt ≤ 0` (or non-finite) is rejected and leaves the state
-    /// unchanged. Allocation-free.
+    /// Advances the car by `dt` seconds with `cmd` held (RK4 with a fixed or adaptive number of
+    /// sub-steps, see [`Substepping`]) on `track` under the ground-truth `truth` map; `belief`
+    /// (if any) only feeds the belief signals. θ is sampled at the contact patches at the start
+    /// of every sub-step. A non-finite command or `dt ≤ 0` (or non-finite) is rejected and
+    /// leaves the state unchanged. Allocation-free and deterministic (the sub-step count
+    /// depends only on the state, the command and `dt`).
     pub fn step(
         &mut self,
         track: &Track,
@@ -669,15 +732,28 @@ impl SingleTrackCar {
         st.steer_hist_dt.copy_within(0..STEER_HISTORY - 1, 1);
         st.steer_hist[0] = steer;
         st.steer_hist_dt[0] = dt;
-        let h = dt / self.cfg.substeps as f64;
         let mut x = st.to_x();
         let mut out = Out::default();
-        for i in 0..self.cfg.substeps {
-            if self.cfg.steer_delay > 0.0 {
-                inp.delta_cmd = delayed(&st, i as f64 * h, self.cfg.steer_delay);
+        // The first sub-step's θ, delayed command and k1 do not depend on the step size: they
+        // also feed the stability estimate of the adaptive mode.
+        if self.cfg.steer_delay > 0.0 {
+            inp.delta_cmd = delayed(&st, 0.0, self.cfg.steer_delay);
+        }
+        inp.theta = self.contact_theta(track, truth, &x, chx, chy);
+        let mut k1 = self.deriv(track, &x, &inp, &mut out);
+        let n_sub = match self.cfg.substepping {
+            Substepping::Fixed => self.cfg.substeps,
+            Substepping::Adaptive => self.adaptive_substeps(&x, &out, dt),
+        };
+        let h = dt / n_sub as f64;
+        for i in 0..n_sub {
+            if i > 0 {
+                if self.cfg.steer_delay > 0.0 {
+                    inp.delta_cmd = delayed(&st, i as f64 * h, self.cfg.steer_delay);
+                }
+                inp.theta = self.contact_theta(track, truth, &x, chx, chy);
+                k1 = self.deriv(track, &x, &inp, &mut out);
             }
-            inp.theta = self.contact_theta(track, truth, &x, chx, chy);
-            let k1 = self.deriv(track, &x, &inp, &mut out);
             let k2 = self.deriv(track, &axpy(&x, 0.5 * h, &k1), &inp, &mut out);
             let k3 = self.deriv(track, &axpy(&x, 0.5 * h, &k2), &inp, &mut out);
             let k4 = self.deriv(track, &axpy(&x, h, &k3), &inp, &mut out);
@@ -700,6 +776,7 @@ impl SingleTrackCar {
         }
         st.set_x(&x);
         st.t += dt;
+        self.last_substeps = n_sub;
         self.last_cmd = SingleTrackCommand {
             steer,
             throttle: inp.throttle,
@@ -709,6 +786,73 @@ impl SingleTrackCar {
         self.finish(&mut st, &dx, &out, belief, chx, chy, Some(dt));
         self.state = st;
         Ok(())
+    }
+
+    /// The adaptive sub-step count for a control step of `dt` from state `x`, whose
+    /// derivative evaluation filled `out` (loads, tyre coefficients, slip velocities, blend).
+    ///
+    /// Stability estimate (§4), deliberately conservative: per axle the wheel-speed mode
+    /// λ_w = R_e² Σ_i K_x,i |∂σ_i/∂V_r| / I_w,axle with the initial slip stiffness K_x (an upper
+    /// bound of ∂F_x/∂σ_x for option A with E_x ≤ 1) and |∂σ/∂V_r| ≤ max(|u| + |w|, V_ref) /
+    /// V_ref², V_ref = max(min(V_r, |u|), v_σ), plus the coupled v_x rate ΣK_x/(m V_ref); the
+    /// lateral/yaw rate ΣK_y/(m V) + (l_f² K_y,f + l_r² K_y,r)/(I_z V); both weighted by the
+    /// dynamic share of the low-speed blend; the kinematic, load-transfer and steering
+    /// relaxation rates. λ is the largest of these (separate modes), evaluated at the start of
+    /// the control step; `stability_factor` ≤ 2 leaves a margin for its change within the step
+    /// and for complex eigenvalues (RK4 is stable for |z| ≤ 2 everywhere in the left half-plane).
+    fn adaptive_substeps(&self, x: &X, out: &Out, dt: f64) -> usize {
+        let cfg = &self.cfg;
+        let k = &self.k;
+        let n_max = (dt / cfg.min_substep).ceil().clamp(1.0, 100_000.0) as usize;
+        let n_min = ((dt / cfg.max_substep).ceil().max(1.0) as usize).min(n_max);
+        let v = x[VX].hypot(x[VY]);
+        let vr = [k.re * x[WF].max(0.0), k.re * x[WR].max(0.0)];
+        // Low speed (and, with wheel states, a locked or slow wheel): the finest step.
+        let slow_wheel = cfg.wheel_speed_dynamics && vr[0].min(vr[1]) < cfg.adaptive_speed;
+        if v < cfg.adaptive_speed || slow_wheel {
+            return n_max;
+        }
+        let v_sig = cfg.v_sigma;
+        let mut lam_w: f64 = 0.0;
+        let (mut kx_sum, mut ky_f, mut ky_r) = (0.0, 0.0, 0.0);
+        for (axle, &vr_axle) in vr.iter().enumerate() {
+            let mut lam = 0.0;
+            for i in 2 * axle..2 * axle + 2 {
+                let Some(ts) = &out.states[i] else { continue };
+                if ts.fz <= super::tire::LIFTED_LOAD_N {
+                    continue;
+                }
+                let (u, w) = (out.u[i].abs(), out.w[i].abs());
+                let v_ref = vr_axle.min(u).max(v_sig);
+                lam += ts.x.k * (u + w).max(v_ref) / (v_ref * v_ref);
+                kx_sum += ts.x.k / v_ref;
+                if axle == 0 {
+                    ky_f += ts.y.k;
+                } else {
+                    ky_r += ts.y.k;
+                }
+            }
+            if cfg.wheel_speed_dynamics {
+                lam_w = lam_w.max(k.re * k.re * lam / k.iw_axle);
+            }
+        }
+        let v_c = v.max(v_sig);
+        // The wheel mode couples with v_x (fast eigenvalue ≈ λ_w + ΣK_x/(m V_ref)); lateral,
+        // yaw and the relaxation states are separate modes: the largest of them counts.
+        let lam_long = lam_w + kx_sum / k.m;
+        let lam_lat =
+            (ky_f + ky_r) / (k.m * v_c) + (k.a * k.a * ky_f + k.b * k.b * ky_r) / (k.iz * v_c);
+        let wgt = out.blend;
+        let lam = (wgt * lam_long.max(lam_lat))
+            .max((1.0 - wgt) / cfg.tau_kinematic)
+            .max(1.0 / cfg.tau_load_transfer)
+            .max(1.0 / k.tau_d);
+        let n = (dt * lam / cfg.stability_factor).ceil();
+        if n.is_finite() {
+            (n.max(1.0) as usize).clamp(n_min, n_max)
+        } else {
+            n_max
+        }
     }
 
     /// Recomputes signals and tyre diagnostics at the current state (e.g. after
@@ -1017,6 +1161,8 @@ impl SingleTrackCar {
             tdg.s[i] = si;
             tdg.n[i] = ni;
             out.states[i] = Some(ts_i);
+            out.u[i] = u;
+            out.w[i] = w;
         }
         // Axle sums first (exact left/right mirror symmetry).
         let xf = fxv[0] + fxv[1];
@@ -1101,6 +1247,7 @@ impl SingleTrackCar {
             ddel = 0.0;
         }
         let tlt = cfg.tau_load_transfer;
+        out.blend = wgt;
         out.ax_t = ax_t;
         out.ay_t = ay_t;
         out.g_t = g_t;

@@ -35,11 +35,23 @@ impl Axis {
     }
 
     /// Normalised force `sin(C·atan(inner(x)))` for x ≥ 0, floored past the peak at `floor`.
+    ///
+    /// Hot path: for C = 2 it uses the exact identity sin(2·atan y) = 2y / (1 + y²) and the
+    /// peak test `y > tan(π/4) = 1`; otherwise the library `atan`/`sin` with the peak test
+    /// `C·atan(y) > π/2` (equivalent to `y > tan(π / 2C)` without a `tan`).
     #[inline]
     pub fn shape(&self, x: f64, floor: f64) -> f64 {
         let inner = self.inner(x);
-        let v = (self.c * inner.atan()).sin();
-        if floor > 0.0 && self.c > 1.0 && inner > (std::f64::consts::FRAC_PI_2 / self.c).tan() {
+        let (v, past_peak) = if self.c == 2.0 {
+            (sin_2atan(inner), inner > 1.0)
+        } else {
+            let phase = self.c * inner.atan();
+            (
+                phase.sin(),
+                self.c > 1.0 && phase > std::f64::consts::FRAC_PI_2,
+            )
+        };
+        if floor > 0.0 && past_peak {
             v.max(floor)
         } else {
             v
@@ -67,6 +79,16 @@ impl Axis {
         }
         0.5 * (lo + hi)
     }
+}
+
+/// `sin(2·atan(y))` by the exact identity `2y / (1 + y²)` (no transcendental calls).
+#[inline]
+fn sin_2atan(y: f64) -> f64 {
+    if y.is_infinite() {
+        // sin(±π) → 0 (2y / (1 + y²) would be ∞/∞).
+        return 0.0;
+    }
+    2.0 * y / (1.0 + y * y)
 }
 
 /// Both axes of one tyre at one load and grip.
@@ -98,7 +120,8 @@ impl TireParams {
         let dfz = (fz - self.n0) / self.n0;
         let kx = fz * self.p_kx1 * (self.p_kx3 * dfz).exp();
         let mux = (self.p_dx1 + self.p_dx2 * dfz) * self.lambda_mu_x * theta_x;
-        let ky = self.p_ky1.abs() * self.n0 * (2.0 * (fz / (self.p_ky2 * self.n0)).atan()).sin();
+        // K_y = |p_Ky1| F_z0 sin(2 atan(F_z / (p_Ky2 F_z0))), by the exact rational identity.
+        let ky = self.p_ky1.abs() * self.n0 * sin_2atan(fz / (self.p_ky2 * self.n0));
         let muy = (self.p_dy1 + self.p_dy2 * dfz) * self.lambda_mu_y * theta_y;
         let b = |k: f64, c: f64, mu: f64| {
             let d = c * mu * fz;
@@ -240,6 +263,33 @@ mod tests {
         assert!((t8.fy_pure(t8.y.peak_slip()) - 3461.2).abs() < 0.1);
         assert_eq!(t8.y.k, t.y.k);
         assert!((at(0.5).forces_kappa_alpha(0.0, 0.05).fy - 2162.99).abs() < 0.1);
+    }
+
+    #[test]
+    fn rational_fast_paths_match_the_library() {
+        let mut y: f64 = 1e-9;
+        while y < 1e9 {
+            let lib = (2.0 * y.atan()).sin();
+            // Relative 1e-13, plus the library's own absolute error of sin near π at large y.
+            assert!(
+                (sin_2atan(y) - lib).abs() <= 1e-13 * lib.abs() + 1e-15,
+                "{y}"
+            );
+            y *= 1.37;
+        }
+        assert_eq!(sin_2atan(0.0), 0.0);
+        assert_eq!(sin_2atan(f64::INFINITY), 0.0);
+        // C = 2 shape (rational) against the generic formula, with and without the floor.
+        let t = at(0.9);
+        let mut generic = t.x;
+        generic.c = 2.0 + 1e-15;
+        for k in 0..400 {
+            let x = 1e-4 * 1.03f64.powi(k);
+            for floor in [0.0, 0.8] {
+                let (a, b) = (t.x.shape(x, floor), generic.shape(x, floor));
+                assert!((a - b).abs() < 1e-12, "{x} {floor}: {a} vs {b}");
+            }
+        }
     }
 
     #[test]
