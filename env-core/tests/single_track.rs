@@ -264,9 +264,14 @@ fn v5_traction_limit() {
 
 /// Steering ramp at constant speed on a plane: the largest steady lateral acceleration.
 fn lateral_limit(theta: f64, v_ref: f64) -> f64 {
+    lateral_limit_with(no_aero(), theta, v_ref)
+}
+
+/// [`lateral_limit`] for any vehicle.
+fn lateral_limit_with(p: VehicleParams, theta: f64, v_ref: f64) -> f64 {
     let track = plane();
     let map = uniform(&track, theta);
-    let mut c = car(no_aero(), SingleTrackConfig::default(), rolling(v_ref));
+    let mut c = car(p, SingleTrackConfig::default(), rolling(v_ref));
     let mut best: f64 = 0.0;
     let mut integ = 0.0;
     for j in 0..2000 {
@@ -288,6 +293,30 @@ fn lateral_limit(theta: f64, v_ref: f64) -> f64 {
         }
     }
     best
+}
+
+#[test]
+fn v6_cornering_limit_without_load_sensitivity() {
+    // Test tyre with p_Dy2 = 0: a_y,max = λ_μy·p_Dy1·g·θ whatever the load transfer.
+    let mut p = no_aero();
+    p.tire.p_dy2 = 0.0;
+    for (theta, expect) in [(1.0, 13.63), (0.5, 6.81)] {
+        let a = lateral_limit_with(p.clone(), theta, 22.0);
+        eprintln!("V6 θ = {theta}: max ã_y = {a:.3} m/s² (expected {expect})");
+        assert!(rel(a, expect) < 0.04, "{a} vs {expect}");
+    }
+}
+
+#[test]
+fn v8_cornering_with_aero() {
+    // The quasi-static value ignores the rear F_x needed against drag: ±5 %. (The spec's
+    // 24.5 m/s² at 90 m/s is not testable this way: flat out, the car cannot hold 90 m/s while
+    // cornering at the limit, the tyres' slip drag exceeds the power reserve.)
+    for (v, expect) in [(31.0, 15.4)] {
+        let a = lateral_limit_with(av21(), 1.0, v);
+        eprintln!("V8 {v} m/s: max ã_y = {a:.3} m/s² (expected {expect})");
+        assert!(rel(a, expect) < 0.05, "{a} vs {expect}");
+    }
 }
 
 #[test]
