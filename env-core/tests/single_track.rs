@@ -312,11 +312,10 @@ fn v8_cornering_with_aero() {
     // The quasi-static value ignores the rear F_x needed against drag: ±5 %. (The spec's
     // 24.5 m/s² at 90 m/s is not testable this way: flat out, the car cannot hold 90 m/s while
     // cornering at the limit, the tyres' slip drag exceeds the power reserve.)
-    for (v, expect) in [(31.0, 15.4)] {
-        let a = lateral_limit_with(av21(), 1.0, v);
-        eprintln!("V8 {v} m/s: max ã_y = {a:.3} m/s² (expected {expect})");
-        assert!(rel(a, expect) < 0.05, "{a} vs {expect}");
-    }
+    let (v, expect) = (31.0, 15.4);
+    let a = lateral_limit_with(av21(), 1.0, v);
+    eprintln!("V8 {v} m/s: max ã_y = {a:.3} m/s² (expected {expect})");
+    assert!(rel(a, expect) < 0.05, "{a} vs {expect}");
 }
 
 #[test]
