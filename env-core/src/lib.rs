@@ -11,6 +11,7 @@ pub mod gripmap;
 pub mod render;
 pub mod track;
 pub mod vehicle;
+pub mod world;
 
 pub use error::{Error, Result};
 pub use gripmap::GripMap;

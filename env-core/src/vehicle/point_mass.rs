@@ -257,6 +257,11 @@ impl PointMassCar {
         };
     }
 
+    /// The vehicle parameters.
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+
     /// The current state.
     pub fn state(&self) -> &PointMassState {
         &self.state

@@ -1,0 +1,1 @@
+//! Batches of independent worlds stepped in parallel with rayon.

@@ -1,0 +1,1 @@
+//! Trajectory logging of every car to a columnar file (numpy .npz).

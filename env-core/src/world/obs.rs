@@ -1,0 +1,1 @@
+//! Observations written into caller-provided buffers.
