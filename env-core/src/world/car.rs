@@ -48,6 +48,7 @@ pub struct Pose {
 }
 
 /// The full state of a car of either model (plain data, for snapshots).
+#[allow(clippy::large_enum_variant)] // plain data copied whole; boxing would allocate per snapshot
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CarState {
     /// Point-mass state.
@@ -57,6 +58,7 @@ pub enum CarState {
 }
 
 /// A car of either model.
+#[allow(clippy::large_enum_variant)] // cars sit in a Vec and step in place; no box per car
 #[derive(Debug, Clone)]
 pub enum Car {
     /// The point-mass car.

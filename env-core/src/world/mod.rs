@@ -27,6 +27,7 @@ use crate::vehicle::point_mass::{PointMassCar, PointMassConfig, PointMassState};
 use crate::vehicle::single_track::{SingleTrackCar, SingleTrackConfig, SingleTrackState};
 
 /// Which vehicle model a car uses.
+#[allow(clippy::large_enum_variant)] // a handful per world
 #[derive(Debug, Clone, PartialEq)]
 pub enum CarModel {
     /// The point-mass car with its options.
@@ -226,7 +227,7 @@ impl World {
                 CarModel::PointMass(pc) => Car::PointMass(PointMassCar::new(
                     params,
                     gg.clone(),
-                    pc.clone(),
+                    *pc,
                     PointMassState::new(0.0, 0.0, 0.0, 0.0),
                 )?),
                 CarModel::SingleTrack(sc) => {
