@@ -9,6 +9,7 @@ pub mod contact;
 pub mod log;
 pub mod obs;
 pub mod race;
+pub mod snapshot;
 pub mod start;
 
 use std::sync::Arc;

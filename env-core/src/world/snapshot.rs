@@ -1,0 +1,1 @@
+//! Snapshot and restore of the whole world state.
