@@ -1,0 +1,140 @@
+//! The world's stepping loop: mixed models, validation with rollback, slide and spin events.
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gripmap::{Grid, GripMap};
+use griprace_env_core::track::Track;
+use griprace_env_core::world::{CarSpec, CarState, Command, EventKind, World, WorldConfig};
+
+/// A flat g-g-g-v table: ρ = 15 m/s² in every direction, diamond (−15, 8, 15, p = 2).
+fn flat_gg() -> Arc<GgLookup> {
+    let v = vec![10.0, 90.0];
+    let g = vec![5.0, 35.0];
+    let na = 64;
+    let alpha: Vec<f64> = (0..na)
+        .map(|k| -PI + 2.0 * PI * k as f64 / (na - 1) as f64)
+        .collect();
+    let rho = vec![15.0; v.len() * g.len() * na];
+    let cells = v.len() * g.len();
+    let t = GgTables::from_raw(
+        v,
+        g,
+        alpha,
+        rho,
+        vec![8.0; cells],
+        vec![-15.0; cells],
+        vec![15.0; cells],
+        vec![2.0; cells],
+    )
+    .unwrap();
+    Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
+}
+
+fn world(cars: Vec<CarSpec>) -> World {
+    let track = Track::circle(200.0, 2000, 8.0).unwrap();
+    let truth = GripMap::uniform(Grid::for_track(&track, 200, 4, None).unwrap(), 1.0).unwrap();
+    World::new(
+        Arc::new(track),
+        Arc::new(truth),
+        flat_gg(),
+        WorldConfig::default(),
+        cars,
+    )
+    .unwrap()
+}
+
+fn states(w: &World) -> Vec<CarState> {
+    (0..w.n_cars()).map(|i| w.car(i).state()).collect()
+}
+
+#[test]
+fn mixed_models_step_together() {
+    let mut w = world(vec![CarSpec::point_mass(), CarSpec::single_track()]);
+    let cmds = [
+        Command::Accel { ax: 2.0, ay: 0.0 },
+        Command::Actuator {
+            steer: 0.0,
+            throttle: 0.5,
+            brake: 0.0,
+        },
+    ];
+    for _ in 0..200 {
+        w.step(&cmds).unwrap();
+    }
+    assert!((w.time() - 2.0).abs() < 1e-9 && w.steps() == 200);
+    assert!(
+        w.car(0).signals().speed > 3.9,
+        "{}",
+        w.car(0).signals().speed
+    );
+    assert!(
+        w.car(1).signals().speed > 1.0,
+        "{}",
+        w.car(1).signals().speed
+    );
+}
+
+#[test]
+fn bad_commands_change_nothing() {
+    let mut w = world(vec![CarSpec::point_mass(), CarSpec::single_track()]);
+    let ok = [
+        Command::Accel { ax: 1.0, ay: 0.0 },
+        Command::Actuator {
+            steer: 0.0,
+            throttle: 0.3,
+            brake: 0.0,
+        },
+    ];
+    for _ in 0..50 {
+        w.step(&ok).unwrap();
+    }
+    let before = states(&w);
+    let t = w.time();
+    // Wrong count.
+    let e = w.step(&ok[..1]).unwrap_err().to_string();
+    assert!(e.contains("expects 2 commands"), "{e}");
+    // NaN.
+    let nan = [
+        Command::Accel {
+            ax: f64::NAN,
+            ay: 0.0,
+        },
+        ok[1],
+    ];
+    let e = w.step(&nan).unwrap_err().to_string();
+    assert!(e.contains("car 0") && e.contains("not finite"), "{e}");
+    // The wrong kind for the second car: the first car, already stepped, is rolled back.
+    let wrong = [ok[0], Command::Accel { ax: 0.0, ay: 0.0 }];
+    let e = w.step(&wrong).unwrap_err().to_string();
+    assert!(e.contains("car 1") && e.contains("Actuator"), "{e}");
+    assert_eq!(states(&w), before);
+    assert_eq!(w.time(), t);
+}
+
+#[test]
+fn overasking_grip_reports_slide_then_spin() {
+    let mut w = world(vec![CarSpec::point_mass()]);
+    // Bring the car to 20 m/s along the centre line.
+    let ay_circle = |v: f64| v * v / 200.0;
+    while w.car(0).signals().speed < 20.0 {
+        let v = w.car(0).signals().speed;
+        w.step(&[Command::Accel {
+            ax: 3.0,
+            ay: ay_circle(v),
+        }])
+        .unwrap();
+    }
+    // Ask for 1.5× the lateral limit.
+    let mut kinds = Vec::new();
+    for _ in 0..400 {
+        w.step(&[Command::Accel { ax: 0.0, ay: 22.5 }]).unwrap();
+        kinds.extend(w.events().iter().map(|e| e.kind));
+    }
+    let slide = kinds.iter().position(|k| *k == EventKind::SlideStart);
+    let spin = kinds.iter().position(|k| *k == EventKind::Spin);
+    assert!(slide.is_some() && spin.is_some(), "{kinds:?}");
+    assert!(slide < spin);
+    assert!(w.car(0).spun());
+}
