@@ -15,6 +15,7 @@ use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{Track, builtin};
 use griprace_env_core::world::batch::WorldBatch;
 use griprace_env_core::world::obs::{ObsConfig, ObsLayout};
+use griprace_env_core::world::start::StartConfig;
 use griprace_env_core::world::{Car, CarSpec, Command, World, WorldConfig};
 
 /// f1tenth_gym v1.0.0, 2 agents, rk4 / st: median car-steps/s measured here (peers.md §2.2).
@@ -79,8 +80,10 @@ impl Scene {
             self.track.clone(),
             self.truth.clone(),
             self.gg.clone(),
+            // A rolling start at 40 m/s: the cars race from the first step.
             WorldConfig {
                 seed,
+                start: StartConfig::rolling(),
                 ..WorldConfig::default()
             },
             vec![spec; CARS],

@@ -193,6 +193,9 @@ pub struct World {
     pub(crate) events: Vec<Event>,
     pub(crate) race: race::Race,
     pub(crate) contact: contact::ContactState,
+    /// Per-step scratch: the car states before the step (rollback) and the poses.
+    pub(crate) scratch_states: Vec<CarState>,
+    pub(crate) scratch_poses: Vec<Pose>,
 }
 
 impl World {
@@ -264,6 +267,8 @@ impl World {
             events: Vec::new(),
             race,
             contact: contact::ContactState::new(n),
+            scratch_states: Vec::with_capacity(n),
+            scratch_poses: Vec::with_capacity(n),
         };
         w.reset(None)?;
         Ok(w)
@@ -313,8 +318,13 @@ impl World {
         for (i, c) in commands.iter().enumerate() {
             check_command(i, c)?;
         }
-        let before: Vec<CarState> = self.slots.iter().map(|s| s.car.state()).collect();
-        let poses: Vec<Pose> = self.slots.iter().map(|s| s.car.pose()).collect();
+        // Reused buffers: no allocation per step.
+        let mut before = std::mem::take(&mut self.scratch_states);
+        let mut poses = std::mem::take(&mut self.scratch_poses);
+        before.clear();
+        poses.clear();
+        before.extend(self.slots.iter().map(|s| s.car.state()));
+        poses.extend(self.slots.iter().map(|s| s.car.pose()));
         let dt = self.cfg.dt;
         for (i, (slot, cmd)) in self.slots.iter_mut().zip(commands).enumerate() {
             if !slot.active {
@@ -328,6 +338,8 @@ impl World {
                 for (s, st) in self.slots.iter_mut().zip(&before) {
                     s.car.set_state(*st).expect("same model");
                 }
+                self.scratch_states = before;
+                self.scratch_poses = poses;
                 return Err(Error::invalid(format!("car {i}: {e}")));
             }
         }
@@ -362,6 +374,8 @@ impl World {
         }
         self.time = t_new;
         self.steps += 1;
+        self.scratch_states = before;
+        self.scratch_poses = poses;
         Ok(())
     }
 
