@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::Track;
 use griprace_env_core::world::batch::WorldBatch;
@@ -13,20 +13,13 @@ use griprace_env_core::world::{Car, CarSpec, Command, World, WorldConfig};
 const R: f64 = 80.0;
 
 fn world(seed: u64) -> griprace_env_core::Result<World> {
-    let alpha: Vec<f64> = (0..9)
-        .map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / 8.0)
-        .collect();
-    let na = alpha.len();
-    let t = GgTables::from_raw(
-        vec![1.0, 100.0],
-        vec![1.0, 50.0],
-        alpha,
-        vec![15.0; 4 * na],
-        vec![8.0; 4],
-        vec![-15.0; 4],
-        vec![15.0; 4],
-        vec![2.0; 4],
-    )?;
+    let lim = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 2.0,
+    };
+    let t = GgTables::uniform(15.0, lim)?;
     let gg = Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp)?);
     let track = Arc::new(Track::circle(R, 200, 8.0)?);
     let grid = Grid::for_track(&track, 64, 8, None)?;

@@ -3,7 +3,7 @@
 use std::f64::consts::{FRAC_PI_4, PI, TAU};
 use std::sync::Arc;
 
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{Origin, Track, TrackNodes};
 use griprace_env_core::world::contact::{
@@ -13,21 +13,13 @@ use griprace_env_core::world::contact::{
 use griprace_env_core::world::{CarSpec, Command, Event, EventKind, Pose, World, WorldConfig};
 
 fn gg() -> Arc<GgLookup> {
-    let na = 9;
-    let a: Vec<f64> = (0..na)
-        .map(|k| -PI + TAU * k as f64 / (na - 1) as f64)
-        .collect();
-    let t = GgTables::from_raw(
-        vec![1.0, 100.0],
-        vec![1.0, 30.0],
-        a,
-        vec![15.0; 4 * na],
-        vec![8.0; 4],
-        vec![-15.0; 4],
-        vec![15.0; 4],
-        vec![2.0; 4],
-    )
-    .unwrap();
+    let lim = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 2.0,
+    };
+    let t = GgTables::uniform(15.0, lim).unwrap();
     Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
 }
 

@@ -1,35 +1,21 @@
 //! The world's stepping loop: mixed models, validation with rollback, slide and spin events.
 
-use std::f64::consts::PI;
 use std::sync::Arc;
 
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::Track;
 use griprace_env_core::world::{CarSpec, CarState, Command, EventKind, World, WorldConfig};
 
 /// A flat g-g-g-v table: ρ = 15 m/s² in every direction, diamond (−15, 8, 15, p = 2).
 fn flat_gg() -> Arc<GgLookup> {
-    let v = vec![10.0, 90.0];
-    let g = vec![5.0, 35.0];
-    let na = 64;
-    let alpha: Vec<f64> = (0..na)
-        .map(|k| -PI + 2.0 * PI * k as f64 / (na - 1) as f64)
-        .collect();
-    let rho = vec![15.0; v.len() * g.len() * na];
-    let cells = v.len() * g.len();
-    let t = GgTables::from_raw(
-        v,
-        g,
-        alpha,
-        rho,
-        vec![8.0; cells],
-        vec![-15.0; cells],
-        vec![15.0; cells],
-        vec![2.0; cells],
-    )
-    .unwrap();
-    Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
+    let lim = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 2.0,
+    };
+    Arc::new(GgLookup::new(&GgTables::uniform(15.0, lim).unwrap(), 0.0, Edge::Clamp).unwrap())
 }
 
 fn world(cars: Vec<CarSpec>) -> World {

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::Track;
 use griprace_env_core::world::log::{COLUMNS, Column, TrajectoryLog, crc32};
@@ -12,21 +12,13 @@ use griprace_env_core::world::{CarSpec, Command, World, WorldConfig};
 const R: f64 = 100.0;
 
 fn gg() -> Arc<GgLookup> {
-    let alpha: Vec<f64> = (0..9)
-        .map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / 8.0)
-        .collect();
-    let na = alpha.len();
-    let t = GgTables::from_raw(
-        vec![1.0, 100.0],
-        vec![1.0, 50.0],
-        alpha,
-        vec![15.0; 4 * na],
-        vec![8.0; 4],
-        vec![-15.0; 4],
-        vec![15.0; 4],
-        vec![2.0; 4],
-    )
-    .unwrap();
+    let lim = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 2.0,
+    };
+    let t = GgTables::uniform(15.0, lim).unwrap();
     Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
 }
 

@@ -1,9 +1,8 @@
 //! Race bookkeeping (laps, sectors, positions, gaps) and starts (grid, rolling, given, sampled).
 
-use std::f64::consts::TAU;
 use std::sync::Arc;
 
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::Track;
 use griprace_env_core::world::race::{Race, RaceConfig};
@@ -15,21 +14,13 @@ use rand_chacha::ChaCha8Rng;
 const R: f64 = 200.0;
 
 fn gg() -> Arc<GgLookup> {
-    let na = 9;
-    let a: Vec<f64> = (0..na)
-        .map(|k| -std::f64::consts::PI + TAU * k as f64 / (na - 1) as f64)
-        .collect();
-    let t = GgTables::from_raw(
-        vec![10.0, 100.0],
-        vec![4.0, 20.0],
-        a,
-        vec![15.0; 4 * na],
-        vec![8.0; 4],
-        vec![-15.0; 4],
-        vec![15.0; 4],
-        vec![2.0; 4],
-    )
-    .unwrap();
+    let lim = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 2.0,
+    };
+    let t = GgTables::uniform(15.0, lim).unwrap();
     Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
 }
 

@@ -242,6 +242,26 @@ impl GgTables {
         &self.alpha
     }
 
+    /// Tables with the same polar radius `rho` in every direction and the same diamond
+    /// `limits` everywhere (a 2 × 2 grid, V ∈ {1, 100} m/s, g̃ ∈ {1, 50} m/s², 33 polar angles):
+    /// a constant-friction car for analytic experiments and tests.
+    pub fn uniform(rho: f64, limits: Limits) -> Result<GgTables> {
+        let na = 33;
+        let alpha = (0..na)
+            .map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / (na - 1) as f64)
+            .collect();
+        GgTables::from_raw(
+            vec![1.0, 100.0],
+            vec![1.0, 50.0],
+            alpha,
+            vec![rho; 4 * na],
+            vec![limits.ax_max; 4],
+            vec![limits.ax_min; 4],
+            vec![limits.ay_max; 4],
+            vec![limits.p; 4],
+        )
+    }
+
     /// ρ at grid indices; NaN when an index is out of range.
     pub fn rho_at(&self, iv: usize, ig: usize, ia: usize) -> f64 {
         let (ng, na) = (self.g.len(), self.alpha.len());
