@@ -1,0 +1,1 @@
+//! The reference CSV layout of racelines.

@@ -1,0 +1,137 @@
+//! The offline minimum-lap-time raceline under a (belief) GripMap (`tum-methods.md` §4).
+//!
+//! Two modes share one output type, [`Raceline`]:
+//! * [`speed_profile`]: the exact forward–backward speed profile along a fixed path under the
+//!   θ-scaled g-g-g-v limits (fast; the warm start of the OCP and a tool of its own);
+//! * [`optimize`]: the minimum-lap-time OCP (point mass on the 3D ribbon, states
+//!   (V, n, χ, a_x, a_y) over s, jerk inputs), solved by an interior-point NLP method.
+
+mod csv;
+pub mod ocp;
+pub mod profile;
+
+pub use profile::speed_profile;
+
+use griprace_env_core::error::{Error, Result};
+
+/// How a raceline was obtained and how the solve ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolveStatus {
+    /// The NLP solver converged to its tolerance.
+    Optimal,
+    /// The NLP solver stopped at its acceptable tolerance.
+    Acceptable,
+    /// A fixed-path speed profile (no NLP).
+    FixedPath,
+}
+
+impl SolveStatus {
+    /// A short name: `optimal`, `acceptable`, `fixed_path`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SolveStatus::Optimal => "optimal",
+            SolveStatus::Acceptable => "acceptable",
+            SolveStatus::FixedPath => "fixed_path",
+        }
+    }
+}
+
+/// Options of the raceline computations (the reference values as defaults).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RacelineOptions {
+    /// Node spacing along s [m] (the grid is `L / ceil(L / ds)`).
+    pub ds: f64,
+    /// Relative margin on the g-g-g-v limits (reference OCP: 0.1).
+    pub gg_margin: f64,
+    /// Safety distance between the car's side and the track edge [m] (reference: 0.5).
+    pub safety_margin: f64,
+    /// Speed cap [m/s]; `None`: the vehicle's `v_max`.
+    pub v_max: Option<f64>,
+    /// Weight of the jerk regularisation (reference: 1e-2 for both axes).
+    pub w_jerk: f64,
+    /// Iteration limit of the NLP solver.
+    pub max_iter: usize,
+    /// Convergence tolerance of the NLP solver.
+    pub tol: f64,
+}
+
+impl Default for RacelineOptions {
+    fn default() -> Self {
+        RacelineOptions {
+            ds: 2.0,
+            gg_margin: 0.1,
+            safety_margin: 0.5,
+            v_max: None,
+            w_jerk: 1e-2,
+            max_iter: 3000,
+            tol: 1e-6,
+        }
+    }
+}
+
+impl RacelineOptions {
+    /// Checks every option; the message names it and its range.
+    pub fn validate(&self) -> Result<()> {
+        let checks: [(&str, f64, f64, f64); 4] = [
+            ("raceline.ds", self.ds, 0.05, 100.0),
+            ("raceline.gg_margin", self.gg_margin, 0.0, 0.9),
+            ("raceline.safety_margin", self.safety_margin, 0.0, 20.0),
+            ("raceline.w_jerk", self.w_jerk, 0.0, 1e6),
+        ];
+        for (name, v, lo, hi) in checks {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(Error::invalid(format!(
+                    "{name} = {v} must lie in [{lo}, {hi}]"
+                )));
+            }
+        }
+        if let Some(v) = self.v_max
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(Error::invalid(format!(
+                "raceline.v_max = {v} must be finite and > 0"
+            )));
+        }
+        if self.max_iter == 0 || !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(Error::invalid(format!(
+                "raceline.max_iter must be ≥ 1 and raceline.tol > 0, got {} and {}",
+                self.max_iter, self.tol
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// A raceline: per node of the s grid the reference columns
+/// (s, v, n, χ, a_x, a_y, j_x, j_y, t), plus how it was obtained.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Raceline {
+    /// Arc length of the reference line at each node [m] (`s[0] = 0`, no closing node).
+    pub s: Vec<f64>,
+    /// Speed [m/s].
+    pub v: Vec<f64>,
+    /// Lateral offset [m].
+    pub n: Vec<f64>,
+    /// Velocity heading relative to the track tangent [rad].
+    pub chi: Vec<f64>,
+    /// Longitudinal (velocity-frame) acceleration [m/s²].
+    pub ax: Vec<f64>,
+    /// Lateral (velocity-frame) acceleration [m/s²].
+    pub ay: Vec<f64>,
+    /// Longitudinal jerk [m/s³] (0 on the last node).
+    pub jx: Vec<f64>,
+    /// Lateral jerk [m/s³] (0 on the last node).
+    pub jy: Vec<f64>,
+    /// Time at each node [s] (`t[0] = 0`).
+    pub t: Vec<f64>,
+    /// Lap time [s]: the integral of 1/ṡ over the closed lap, ṡ = V cos χ / (1 − nΩ_z).
+    pub lap_time: f64,
+    /// How the line was obtained.
+    pub status: SolveStatus,
+    /// Solver iterations (0 for a fixed path).
+    pub iterations: usize,
+    /// Wall time of the computation [s].
+    pub solve_time_s: f64,
+    /// Largest constraint violation of the returned line (bounds, dynamics, g-g-g-v) [SI].
+    pub max_violation: f64,
+}

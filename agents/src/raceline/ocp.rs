@@ -1,0 +1,1 @@
+//! The minimum-lap-time OCP.
