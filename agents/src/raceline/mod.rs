@@ -118,9 +118,9 @@ pub struct Raceline {
     pub ax: Vec<f64>,
     /// Lateral (velocity-frame) acceleration [m/s²].
     pub ay: Vec<f64>,
-    /// Longitudinal jerk [m/s³] (0 on the last node).
+    /// Longitudinal jerk [m/s³] (the last node holds the jerk of the step back to node 0).
     pub jx: Vec<f64>,
-    /// Lateral jerk [m/s³] (0 on the last node).
+    /// Lateral jerk [m/s³] (the last node holds the jerk of the step back to node 0).
     pub jy: Vec<f64>,
     /// Time at each node [s] (`t[0] = 0`).
     pub t: Vec<f64>,
