@@ -15,7 +15,8 @@ use crate::track::PyTrack;
 /// A dense Frenet grid of grip scaling factors θ.
 #[pyclass(name = "GripMap", module = "griprace._core", frozen)]
 pub struct PyGripMap {
-    inner: Arc<GripMap>,
+    /// The core map.
+    pub inner: Arc<GripMap>,
 }
 
 fn wrap(mut gm: GripMap, track: Option<&PyTrack>) -> PyGripMap {

@@ -10,6 +10,7 @@ mod csv;
 pub mod ocp;
 pub mod profile;
 
+pub use ocp::optimize;
 pub use profile::speed_profile;
 
 use griprace_env_core::error::{Error, Result};

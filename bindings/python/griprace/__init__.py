@@ -11,7 +11,7 @@ Numeric convention of every method: scalar inputs give Python floats, array inpu
 shape, broadcast together) give float64 numpy arrays of the broadcast shape.
 """
 
-from ._core import GripMap, Track, builtin_tracks, generate_gg, load_gg, render_png
+from ._core import GripMap, Track, builtin_tracks, generate_gg, load_gg, optimize_raceline, render_png
 from ._core import __version__ as _core_version
 
 __version__ = "0.1.0"
@@ -32,6 +32,7 @@ __all__ = [
     "builtin_tracks",
     "generate_gg",
     "load_gg",
+    "optimize_raceline",
     "render_png",
     "__version__",
 ]

@@ -76,6 +76,29 @@ def generate_gg(
     with ``reference`` (a table directory on the same grid) also ``rms_rel``, ``worst_rel`` and
     ``worst_cell`` of ρ."""
 
+def optimize_raceline(
+    track: Track,
+    gg: _Path,
+    gripmap: GripMap | None = None,
+    *,
+    vehicle: _Path | None = None,
+    ds: float = 2.0,
+    gg_margin: float = 0.1,
+    safety_margin: float = 0.5,
+    v_max: float | None = None,
+    fixed_path: float | npt.ArrayLike | None = None,
+    max_iter: int = 3000,
+    tol: float = 1e-6,
+    out: _Path | None = None,
+) -> dict[str, Any]:
+    """The minimum-lap-time raceline of ``track`` under the g-g-g-v tables in directory ``gg``
+    and the belief ``gripmap`` (θ ≡ 1 without), on the grid ``s_k = k·L/N``, N = ⌈L/ds⌉.
+    With ``fixed_path`` (a lateral offset, scalar or one per node) only the forward–backward
+    speed profile along that path. Returns the columns ``s, v, n, chi, ax, ay, jx, jy, t``
+    (numpy arrays) and ``lap_time_s``, ``status`` (``optimal``, ``acceptable``,
+    ``fixed_path``), ``iterations``, ``solve_time_s``, ``max_violation``; writes the reference
+    CSV to ``out`` when given. A failed or infeasible solve raises ``ValueError``."""
+
 def render_png(
     track: Track,
     gripmap: GripMap | None,

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import GripMap, Track, __version__, builtin_tracks, generate_gg
+from . import GripMap, Track, __version__, builtin_tracks, generate_gg, optimize_raceline
 
 #: Ground-truth map of the demo (the Las Vegas-style map): plateau around the reference line.
 DEMO_PLATEAU = {"n_ref": 0.0, "half_width": 4.0, "falloff": 3.0, "peak": 1.0, "floor": 0.65}
@@ -120,6 +120,53 @@ def cmd_gg(args: argparse.Namespace) -> int:
     return 0
 
 
+def _track(spec: str) -> Track:
+    """A built-in track name or a track file."""
+    if os.path.exists(spec):
+        return Track.from_file(spec)
+    if spec in builtin_tracks():
+        return Track.builtin(spec)
+    raise FileNotFoundError(f"{spec}: neither a track file nor a built-in track ({', '.join(builtin_tracks())})")
+
+
+def cmd_raceline(args: argparse.Namespace) -> int:
+    import json
+
+    track = _track(args.track)
+    gm = GripMap.load(args.gripmap, track=track) if args.gripmap else None
+    res = optimize_raceline(
+        track,
+        args.gg,
+        gm,
+        vehicle=args.vehicle,
+        ds=args.ds,
+        gg_margin=args.gg_margin,
+        fixed_path=np.asarray(args.fixed_path) if args.fixed_path is not None else None,
+        out=args.out,
+    )
+    summary = {
+        "track": track.name,
+        "lap_time_s": res["lap_time_s"],
+        "status": res["status"],
+        "iterations": res["iterations"],
+        "solve_time_s": res["solve_time_s"],
+        "max_violation": res["max_violation"],
+        "nodes": int(res["s"].shape[0]),
+        "v_min": float(res["v"].min()),
+        "v_max": float(res["v"].max()),
+        "out": args.out,
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"track        {track.name} ({track.length:.3f} m, {summary['nodes']} nodes)")
+        print(f"lap time     {res['lap_time_s']:.4f} s ({res['status']}, {res['iterations']} iterations, {res['solve_time_s']:.2f} s)")
+        print(f"speed        {summary['v_min']:.2f} .. {summary['v_max']:.2f} m/s")
+        if args.out:
+            print(f"wrote        {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="griprace", description="GripRace command line")
     p.add_argument("--version", action="version", version=f"griprace {__version__}")
@@ -144,6 +191,17 @@ def build_parser() -> argparse.ArgumentParser:
     gg.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
     gg.add_argument("--compare", default=None, help="reference table directory on the same grid")
     gg.set_defaults(func=cmd_gg)
+    r = sub.add_parser("raceline", help="minimum-lap-time raceline under a GripMap (reference CSV)")
+    r.add_argument("track", help="built-in track name or track file")
+    r.add_argument("--gg", required=True, help="directory of the g-g-g-v tables (.npy)")
+    r.add_argument("--gripmap", default=None, help="belief GripMap file (default: theta = 1)")
+    r.add_argument("--vehicle", default=None, help="vehicle TOML file (default: the embedded AV21)")
+    r.add_argument("--ds", type=float, default=2.0, help="node spacing [m] (default 2)")
+    r.add_argument("--gg-margin", type=float, default=0.1, help="relative g-g-g-v margin (default 0.1)")
+    r.add_argument("--fixed-path", type=float, default=None, help="only the speed profile along this lateral offset [m]")
+    r.add_argument("--out", default=None, help="CSV to write (reference column layout)")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=cmd_raceline)
     return p
 
 

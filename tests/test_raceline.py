@@ -1,0 +1,76 @@
+"""Racelines from Python and the `griprace raceline` command."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import griprace
+
+
+@pytest.fixture(scope="module")
+def gg_dir(data_dir):
+    return data_dir / "gg" / "dallaraAV21"
+
+
+def test_fixed_path_profile_and_csv(gg_dir, tmp_path):
+    track = griprace.Track.builtin("ring")
+    out = tmp_path / "ring.csv"
+    res = griprace.optimize_raceline(track, gg_dir, fixed_path=0.0, ds=4.0, out=out)
+    assert res["status"] == "fixed_path"
+    n = res["s"].shape[0]
+    assert n == int(np.ceil(track.length / 4.0))
+    assert np.all(res["n"] == 0.0)
+    assert res["v"].min() > 10.0 and res["v"].max() <= 90.0 + 1e-9
+    assert res["max_violation"] < 1e-6
+    # The lap time integrates 1/ṡ: on the centre line, Σ Δs / V (trapezoid) matches closely.
+    ds = track.length / n
+    v = res["v"]
+    approx = np.sum(ds * 0.5 * (1 / v + 1 / np.roll(v, -1)))
+    assert abs(res["lap_time_s"] - approx) / approx < 1e-6
+    # The reference layout: an unnamed index column, then s_opt … t_opt, and a closing row.
+    header = out.read_text().splitlines()[0].split(",")
+    assert header == ["", "s_opt", "v_opt", "n_opt", "chi_opt", "ax_opt", "ay_opt", "jx_opt", "jy_opt", "t_opt"]
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert table.shape == (n + 1, 10)
+    assert np.allclose(table[:n, 2], res["v"], atol=1e-6)
+    assert np.allclose(table[:n, 9], res["t"], atol=1e-6)
+    assert abs(table[n, 9] - res["lap_time_s"]) < 1e-5
+
+
+def test_optimal_line_beats_the_centre_line(gg_dir):
+    track = griprace.Track.builtin("ring")
+    centre = griprace.optimize_raceline(track, gg_dir, fixed_path=0.0, ds=5.0)
+    best = griprace.optimize_raceline(track, gg_dir, ds=5.0)
+    assert best["status"] in ("optimal", "acceptable")
+    assert best["lap_time_s"] < centre["lap_time_s"]
+    assert best["max_violation"] < 1e-4
+    # The line uses the width of the track (cuts the corners).
+    assert np.ptp(best["n"]) > 2.0
+
+
+def test_bad_input_raises(gg_dir, tmp_path):
+    track = griprace.Track.builtin("ring")
+    with pytest.raises(ValueError, match="ds"):
+        griprace.optimize_raceline(track, gg_dir, ds=-1.0)
+    with pytest.raises(FileNotFoundError):
+        griprace.optimize_raceline(track, tmp_path / "nothing", fixed_path=0.0)
+    with pytest.raises(ValueError, match="fixed_path"):
+        griprace.optimize_raceline(track, gg_dir, fixed_path=np.zeros(7), ds=4.0)
+
+
+def test_cli_raceline_json(gg_dir, tmp_path):
+    out = tmp_path / "r.csv"
+    proc = subprocess.run(
+        [sys.executable, "-m", "griprace.cli", "raceline", "ring", "--gg", str(gg_dir),
+         "--ds", "5", "--fixed-path", "0", "--out", str(out), "--json"],
+        capture_output=True, text=True, check=True,
+    )
+    summary = json.loads(proc.stdout)
+    for key in ("lap_time_s", "status", "iterations", "solve_time_s"):
+        assert key in summary
+    assert summary["status"] == "fixed_path" and out.is_file()
