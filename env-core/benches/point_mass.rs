@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput};
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{Track, builtin};
 use griprace_env_core::vehicle::VehicleParams;
@@ -28,23 +28,14 @@ fn gg() -> Arc<GgLookup> {
         })
         .join("gg/dallaraAV21");
     let t = GgTables::load_dir(&dir).unwrap_or_else(|e| {
-        eprintln!("shipped tables unavailable ({e}); using a synthetic table");
-        let v: Vec<f64> = (0..20).map(|k| 10.0 + 80.0 * k as f64 / 19.0).collect();
-        let g: Vec<f64> = (0..20).map(|k| 4.905 + 29.43 * k as f64 / 19.0).collect();
-        let a: Vec<f64> = (0..250)
-            .map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / 249.0)
-            .collect();
-        GgTables::from_raw(
-            v,
-            g,
-            a,
-            vec![20.0; 100_000],
-            vec![5.0; 400],
-            vec![-20.0; 400],
-            vec![20.0; 400],
-            vec![1.5; 400],
-        )
-        .unwrap()
+        eprintln!("shipped tables unavailable ({e}); using constant-friction tables");
+        let lim = Limits {
+            ax_min: -20.0,
+            ax_max: 5.0,
+            ay_max: 20.0,
+            p: 1.5,
+        };
+        GgTables::uniform(20.0, lim).unwrap()
     });
     Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
 }

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
-use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{Track, builtin};
 use griprace_env_core::world::batch::WorldBatch;
@@ -31,21 +31,14 @@ fn gg() -> Arc<GgLookup> {
         })
         .join("gg/dallaraAV21");
     let t = GgTables::load_dir(&dir).unwrap_or_else(|e| {
-        eprintln!("shipped tables unavailable ({e}); using a synthetic table");
-        let a: Vec<f64> = (0..33)
-            .map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / 32.0)
-            .collect();
-        GgTables::from_raw(
-            vec![1.0, 100.0],
-            vec![1.0, 50.0],
-            a,
-            vec![15.0; 4 * 33],
-            vec![8.0; 4],
-            vec![-15.0; 4],
-            vec![15.0; 4],
-            vec![2.0; 4],
-        )
-        .unwrap()
+        eprintln!("shipped tables unavailable ({e}); using constant-friction tables");
+        let lim = Limits {
+            ax_min: -15.0,
+            ax_max: 8.0,
+            ay_max: 15.0,
+            p: 2.0,
+        };
+        GgTables::uniform(15.0, lim).unwrap()
     });
     Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
 }
