@@ -5,6 +5,8 @@
 //! `cargo bench -p griprace-env-core --bench gg_generate`
 //! (`GG_N_HALF=…` overrides the rays per half diagram.)
 
+mod common;
+
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -17,9 +19,7 @@ use griprace_env_core::vehicle::params::VehicleParams;
 const REFERENCE_SECONDS_PER_PAIR: f64 = 41.0;
 
 fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("GRIPRACE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
+    let dir = common::data_dir();
     dir.join("gg/dallaraAV21").is_dir().then_some(dir)
 }
 

@@ -3,12 +3,14 @@
 //!
 //! `cargo bench -p griprace-env-core --bench point_mass`
 
+mod common;
+
 use std::hint::black_box;
 use std::sync::Arc;
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput};
-use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
+use griprace_env_core::gg::{GgLookup, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{Track, builtin};
 use griprace_env_core::vehicle::VehicleParams;
@@ -21,23 +23,13 @@ const DT: f64 = 0.01;
 const CARS: usize = 1024;
 
 fn gg() -> Arc<GgLookup> {
-    let dir = std::env::var_os("GRIPRACE_DATA")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")
-        })
-        .join("gg/dallaraAV21");
-    let t = GgTables::load_dir(&dir).unwrap_or_else(|e| {
-        eprintln!("shipped tables unavailable ({e}); using constant-friction tables");
-        let lim = Limits {
-            ax_min: -20.0,
-            ax_max: 5.0,
-            ay_max: 20.0,
-            p: 1.5,
-        };
-        GgTables::uniform(20.0, lim).unwrap()
-    });
-    Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
+    let lim = Limits {
+        ax_min: -20.0,
+        ax_max: 5.0,
+        ay_max: 20.0,
+        p: 1.5,
+    };
+    common::gg_or_uniform(20.0, lim)
 }
 
 /// A lap-following driver: steady cornering command a_y = V²Ω_z, a small speed controller.

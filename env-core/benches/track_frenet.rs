@@ -4,18 +4,13 @@
 //!
 //! `cargo bench -p griprace-env-core --bench track_frenet`; the ratio is printed at the end.
 
+mod common;
+
 use criterion::{Criterion, criterion_group};
 use griprace_env_core::track::Track;
 use griprace_env_core::track::io::load;
 use std::hint::black_box;
-use std::path::PathBuf;
 use std::time::Instant;
-
-fn data_dir() -> PathBuf {
-    std::env::var_os("GRIPRACE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"))
-}
 
 /// A car's path: 2000 points 0.9 m apart (90 m/s at 10 ms), weaving ±3 m.
 fn path(t: &Track) -> Vec<[f64; 3]> {
@@ -28,7 +23,7 @@ fn path(t: &Track) -> Vec<[f64; 3]> {
 }
 
 fn tracks() -> Vec<(&'static str, Track)> {
-    let d = data_dir();
+    let d = common::data_dir();
     vec![
         (
             "lvms",

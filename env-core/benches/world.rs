@@ -5,12 +5,14 @@
 //!
 //! `cargo bench -p griprace-env-core --bench world`
 
+mod common;
+
 use std::hint::black_box;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
-use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
+use griprace_env_core::gg::{GgLookup, Limits};
 use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{Track, builtin};
 use griprace_env_core::world::batch::WorldBatch;
@@ -24,23 +26,13 @@ const CARS: usize = 4;
 const WORLDS: usize = 256;
 
 fn gg() -> Arc<GgLookup> {
-    let dir = std::env::var_os("GRIPRACE_DATA")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")
-        })
-        .join("gg/dallaraAV21");
-    let t = GgTables::load_dir(&dir).unwrap_or_else(|e| {
-        eprintln!("shipped tables unavailable ({e}); using constant-friction tables");
-        let lim = Limits {
-            ax_min: -15.0,
-            ax_max: 8.0,
-            ay_max: 15.0,
-            p: 2.0,
-        };
-        GgTables::uniform(15.0, lim).unwrap()
-    });
-    Arc::new(GgLookup::new(&t, 0.0, Edge::Clamp).unwrap())
+    let lim = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 2.0,
+    };
+    common::gg_or_uniform(15.0, lim)
 }
 
 struct Scene {
