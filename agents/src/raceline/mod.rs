@@ -14,6 +14,28 @@ pub use ocp::optimize;
 pub use profile::speed_profile;
 
 use griprace_env_core::error::{Error, Result};
+use griprace_env_core::gripmap::{Grid, GripMap, RandomField};
+use griprace_env_core::track::Track;
+
+/// The GripMaps of our version of the paper's Yas Marina comparison on `track` (the
+/// racetrack-database centre line): `(uniform, map)` with `uniform` θ ≡ 0.75 and `map` a
+/// seeded smooth random field between 0.75 and 1.0 ([`RandomField`]: seed 7, correlation
+/// length 150 m, mean 0.875, standard deviation 0.1, clipped to [0.75, 1.0]), both on a grid of
+/// 2000 × 20 cells (Δs = L/2000 ≈ 2.8 m, Δn = 1 m, ±10 m). The paper's own map is not
+/// published; this one has the same range.
+pub fn yas_marina_maps(track: &Track) -> Result<(GripMap, GripMap)> {
+    let grid = Grid::new(track.length(), 2000, 10, 10.0)?;
+    let uniform = GripMap::uniform(grid, 0.75)?;
+    let field = RandomField {
+        seed: 7,
+        corr_length: 150.0,
+        mean: 0.875,
+        std: 0.1,
+        min: 0.75,
+        max: 1.0,
+    };
+    Ok((uniform, GripMap::random_field(grid, &field)?))
+}
 
 /// How a raceline was obtained and how the solve ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,6 +76,11 @@ pub struct RacelineOptions {
     pub max_iter: usize,
     /// Convergence tolerance of the NLP solver.
     pub tol: f64,
+    /// Solver log verbosity on stdout (0 silent … 12, Ipopt's scale).
+    pub print_level: i32,
+    /// Extra solver options `(name, value)` set after ours (expert use; Ipopt's names, values
+    /// parsed as integer, else number, else string).
+    pub solver_options: Vec<(String, String)>,
 }
 
 impl Default for RacelineOptions {
@@ -66,6 +93,8 @@ impl Default for RacelineOptions {
             w_jerk: 1e-2,
             max_iter: 3000,
             tol: 1e-6,
+            print_level: 0,
+            solver_options: Vec::new(),
         }
     }
 }

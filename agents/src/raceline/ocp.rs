@@ -13,8 +13,8 @@
 //!   `X_{k+1} − X_k − Δs/2·(f(X_k, U_k, s_k) + f(X_{k+1}, U_k, s_{k+1})) = 0`, and the cost
 //!   `Σ Δs/2·(ℓ_k + ℓ_{k+1})` with `ℓ = 1/ṡ + w_j((j_x/ṡ)² + (j_y/ṡ)²)`; the lap-time part is
 //!   exactly the trapezoid `Σ Δs·½(1/ṡ_k + 1/ṡ_{k+1})` the reference lap times are measured with.
-//! * **Path constraints** per node (all `≥ 0`, θ = θ(s_k, n_k) from
-//!   [`GripMap::lookup_smooth_grad`], limits from [`GgDiff`]):
+//! * **Path constraints** per node (all `≥ 0`, θ = θ(s_k, n_k) from the map's smooth
+//!   look-up, limits from [`GgDiff`]):
 //!   `θ a_y,max ∓ ã_y`, `1 − (|ã_x|/(θ|a_x,min|))^p − (|ã_y|/(θ a_y,max))^p`,
 //!   `min(1, θ)·a_x,max − ã_x`. The second is `a_x,avail(|ã_y|) − |ã_x| ≥ 0` of §3.7 rewritten
 //!   without its clamps (identical set where `|ã_y| ≤ a_y,max`, except the reference's 1e-3
@@ -23,9 +23,13 @@
 //!   clamped form stalled the solver (restoration failure) on a low-θ zone.
 //! * **Derivatives:** forward-mode dual numbers (`num-dual`): per interval a 12-variable block
 //!   `(X_k, U_k, X_{k+1})`, per node a 5-variable block; assembled into the sparse Jacobian and
-//!   the lower triangle of the Lagrangian Hessian with duplicates merged. θ enters as its
-//!   first-order expansion in n around the node's n (exact for the bilinear smooth look-up,
-//!   whose n-curvature inside a cell is zero).
+//!   the lower triangle of the Lagrangian Hessian with duplicates merged.
+//! * **Smoothness:** every function the solver sees is C1 at least: a Newton-type method
+//!   cycles on kinks. The g-g-g-v limits are bicubic Hermite patches over the table
+//!   ([`GgDiff`], not the reference's bilinear interpolation); θ(s_k, n) at each node is the
+//!   cubic Hermite interpolant in n through the map's smooth look-up at the lateral cell
+//!   centres; both use shape-preserving slopes (no overshoot of the data); `min(1, θ)` is
+//!   blended quadratically over ±[`MIN1_BLEND`].
 
 #![allow(clippy::needless_range_loop)] // index loops over coupled arrays read clearer here
 
@@ -44,7 +48,7 @@ use pounce_rs::prelude::{
 
 use super::{Raceline, RacelineOptions, SolveStatus};
 use griprace_env_core::error::{Error, Result};
-use griprace_env_core::gg::{Edge, GgLookup, GgTables, PAD_G0};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables};
 use griprace_env_core::gripmap::GripMap;
 use griprace_env_core::track::Track;
 use griprace_env_core::vehicle::{G, VehicleParams};
@@ -61,19 +65,103 @@ const NP: usize = 4;
 /// Ipopt's infinity.
 const INF: f64 = 2e19;
 
-/// A differentiable evaluation of the padded, margin-scaled diamond limits on the
-/// [`GgTables`] grid (`tum-methods.md` §3.6, clamped at the grid edges), generic over the dual
-/// number type. Equal to [`GgLookup::diamond`] with [`Edge::Clamp`].
+/// A continuously differentiable evaluation of the margin-scaled diamond limits
+/// `[a_x,min, a_x,max, a_y,max, p]` over (V, g̃), generic over the dual number type: bicubic
+/// Hermite patches through the table's nodes (equal to the table there) with shape-preserving
+/// slopes ([`pchip_slopes`] along V, along g̃, and of the V-slopes along g̃ for the twist),
+/// held constant outside the grid.
+///
+/// The reference interpolates the tables bilinearly (CasADi `linear`), whose gradient jumps at
+/// every grid line; a Newton-type solver then cycles wherever the speed sweeps across the V
+/// grid (a road course: measured on Yas Marina, no convergence in 3000 iterations against 43
+/// with kink-free limits). The spline keeps the table's values at its nodes and differs from
+/// the bilinear surface between them by less than the spread of the neighbouring nodes.
 #[derive(Debug, Clone)]
 pub struct GgDiff {
     v: Vec<f64>,
     g: Vec<f64>,
-    /// Padded, scaled `[ax_min, ax_max, ay_max, p]` per (iv, ig).
-    lim: Vec<[f64; 4]>,
+    /// Per node (iv, ig) and quantity q: `[F, ∂F/∂V, ∂F/∂g̃, ∂²F/∂V∂g̃]`.
+    node: Vec<[[f64; 4]; 4]>,
+}
+
+/// Shape-preserving (Fritsch–Carlson, as scipy's PCHIP) slopes at the nodes of `(x, y)`:
+/// the Hermite interpolant through them is C1, monotone between monotone data and never
+/// overshoots the data (a natural spline rings on the tables' failed fits).
+fn pchip_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+    let del: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    if n == 2 {
+        return vec![del[0]; 2];
+    }
+    let mut d = vec![0.0; n];
+    for k in 1..n - 1 {
+        if del[k - 1] * del[k] > 0.0 {
+            let (w1, w2) = (2.0 * h[k] + h[k - 1], h[k] + 2.0 * h[k - 1]);
+            d[k] = (w1 + w2) / (w1 / del[k - 1] + w2 / del[k]);
+        }
+    }
+    let end = |h0: f64, h1: f64, m0: f64, m1: f64| {
+        let d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1);
+        if d.signum() != m0.signum() {
+            0.0
+        } else if m0.signum() != m1.signum() && d.abs() > 3.0 * m0.abs() {
+            3.0 * m0
+        } else {
+            d
+        }
+    };
+    d[0] = end(h[0], h[1], del[0], del[1]);
+    d[n - 1] = end(h[n - 2], h[n - 3], del[n - 2], del[n - 3]);
+    d
+}
+
+/// Cell, (dual) local coordinate in [0, 1] and cell width of `x` on the increasing axis `ax`;
+/// clamped (a constant coordinate outside, so a spline over `ax` is constant there).
+fn locate<D: DualNum<Primitive = f64> + Copy>(ax: &[f64], x: D) -> (usize, D, f64) {
+    let last = ax.len() - 1;
+    if last == 0 {
+        return (0, D::from(0.0), 1.0);
+    }
+    let r = x.re();
+    if r.is_nan() || r <= ax[0] {
+        return (0, D::from(0.0), ax[1] - ax[0]);
+    }
+    if r >= ax[last] {
+        return (last - 1, D::from(1.0), ax[last] - ax[last - 1]);
+    }
+    let i = (ax.partition_point(|&a| a <= r).saturating_sub(1)).min(last - 1);
+    let h = ax[i + 1] - ax[i];
+    (i, (x - ax[i]) / h, h)
+}
+
+/// The cubic Hermite interpolant over `x` with node values `y` and slopes `d`.
+fn spline_eval<D: DualNum<Primitive = f64> + Copy>(x: &[f64], y: &[f64], d: &[f64], at: D) -> D {
+    if x.len() == 1 {
+        return D::from(y[0]);
+    }
+    let (i, t, h) = locate(x, at);
+    let b = hermite(t);
+    b[0] * y[i] + b[1] * (d[i] * h) + b[2] * y[i + 1] + b[3] * (d[i + 1] * h)
+}
+
+/// Cubic Hermite basis at `t ∈ [0, 1]`: `[h00, h10, h01, h11]` (h10, h11 per unit step).
+fn hermite<D: DualNum<Primitive = f64> + Copy>(t: D) -> [D; 4] {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [
+        t3 * 2.0 - t2 * 3.0 + 1.0,
+        t3 - t2 * 2.0 + t,
+        t2 * 3.0 - t3 * 2.0,
+        t3 - t2,
+    ]
 }
 
 impl GgDiff {
-    /// Pads and scales `t` by `1 − margin` (margin in [0, 1)).
+    /// Scales `t` by `1 − margin` (margin in [0, 1)) and builds the spline.
     pub fn new(t: &GgTables, margin: f64) -> Result<GgDiff> {
         if !(margin.is_finite() && (0.0..1.0).contains(&margin)) {
             return Err(Error::invalid(format!(
@@ -81,54 +169,60 @@ impl GgDiff {
             )));
         }
         let k = 1.0 - margin;
-        let (nv, ng) = (t.v().len(), t.g().len());
-        let p_pad = t.limits_at(0, 0).p;
-        let mut lim = Vec::with_capacity((nv + 1) * (ng + 1));
-        for iv1 in 0..=nv {
-            let iv = iv1.saturating_sub(1);
-            for ig1 in 0..=ng {
-                if ig1 == 0 {
-                    lim.push([-PAD_G0 * k, PAD_G0 * k, PAD_G0 * k, p_pad]);
-                } else {
-                    let l = t.limits_at(iv, ig1 - 1);
-                    lim.push([l.ax_min * k, l.ax_max * k, l.ay_max * k, l.p]);
+        let (v, g) = (t.v().to_vec(), t.g().to_vec());
+        let (nv, ng) = (v.len(), g.len());
+        let mut node = vec![[[0.0; 4]; 4]; nv * ng];
+        for q in 0..4 {
+            let f: Vec<f64> = (0..nv * ng)
+                .map(|c| {
+                    let l = t.limits_at(c / ng, c % ng);
+                    let x = [l.ax_min, l.ax_max, l.ay_max, l.p][q];
+                    if q == 3 { x } else { x * k }
+                })
+                .collect();
+            let mut fv = vec![0.0; nv * ng];
+            for ig in 0..ng {
+                let col: Vec<f64> = (0..nv).map(|iv| f[iv * ng + ig]).collect();
+                for (iv, d) in pchip_slopes(&v, &col).into_iter().enumerate() {
+                    fv[iv * ng + ig] = d;
+                }
+            }
+            for iv in 0..nv {
+                let r = iv * ng..(iv + 1) * ng;
+                let fg = pchip_slopes(&g, &f[r.clone()]);
+                let fvg = pchip_slopes(&g, &fv[r]);
+                for ig in 0..ng {
+                    let c = iv * ng + ig;
+                    node[c][q] = [f[c], fv[c], fg[ig], fvg[ig]];
                 }
             }
         }
-        let mut v = vec![0.0];
-        v.extend_from_slice(t.v());
-        let mut g = vec![0.0];
-        g.extend_from_slice(t.g());
-        Ok(GgDiff { v, g, lim })
+        Ok(GgDiff { v, g, node })
     }
 
-    /// Cell and (dual) weight of `x` on axis `ax`, clamped (constant weight outside).
-    fn locate<D: DualNum<Primitive = f64> + Copy>(ax: &[f64], x: D) -> (usize, D) {
-        let last = ax.len() - 1;
-        let r = x.re();
-        if r.is_nan() || r <= ax[0] {
-            return (0, D::from(0.0));
-        }
-        if r >= ax[last] {
-            return (last - 1, D::from(1.0));
-        }
-        let i = (ax.partition_point(|&a| a <= r).saturating_sub(1)).min(last - 1);
-        (i, (x - ax[i]) / (ax[i + 1] - ax[i]))
-    }
-
-    /// `[a_x,min, a_x,max, a_y,max, p]` at (V, g̃), bilinear.
+    /// `[a_x,min, a_x,max, a_y,max, p]` at (V, g̃).
     pub fn diamond<D: DualNum<Primitive = f64> + Copy>(&self, v: D, g: D) -> [D; 4] {
-        let (iv, wv) = Self::locate(&self.v, v);
-        let (ig, wg) = Self::locate(&self.g, g);
         let ng = self.g.len();
-        let c00 = &self.lim[iv * ng + ig];
-        let c01 = &self.lim[iv * ng + ig + 1];
-        let c10 = &self.lim[(iv + 1) * ng + ig];
-        let c11 = &self.lim[(iv + 1) * ng + ig + 1];
+        let (iv, tv, hv) = locate(&self.v, v);
+        let (ig, tg, hg) = locate(&self.g, g);
+        let (bv, bg) = (hermite(tv), hermite(tg));
+        let (iv1, ig1) = ((iv + 1).min(self.v.len() - 1), (ig + 1).min(ng - 1));
+        let corners = [
+            (iv * ng + ig, bv[0], bv[1], bg[0], bg[1]),
+            (iv * ng + ig1, bv[0], bv[1], bg[2], bg[3]),
+            (iv1 * ng + ig, bv[2], bv[3], bg[0], bg[1]),
+            (iv1 * ng + ig1, bv[2], bv[3], bg[2], bg[3]),
+        ];
         std::array::from_fn(|q| {
-            let a = wg * (c01[q] - c00[q]) + c00[q];
-            let b = wg * (c11[q] - c10[q]) + c10[q];
-            (b - a) * wv + a
+            let mut acc = D::from(0.0);
+            for &(c, av, dv, ag, dg) in &corners {
+                let [f, fv, fg, fvg] = self.node[c][q];
+                acc += av * ag * f
+                    + dv * ag * (fv * hv)
+                    + av * dg * (fg * hg)
+                    + dv * dg * (fvg * hv * hg);
+            }
+            acc
         })
     }
 }
@@ -185,14 +279,42 @@ fn sabs<D: DualNum<Primitive = f64> + Copy>(x: D) -> D {
     (x * x + ABS_EPS * ABS_EPS).sqrt()
 }
 
-/// The four path rows (all ≥ 0) at node `nt`; `th = (θ, ∂θ/∂n, n₀)`.
+/// θ(s_k, ·) at one node as a function of n: the shape-preserving cubic Hermite interpolant
+/// through the map's smooth look-up at the lateral cell centres.
+#[derive(Debug, Clone, Copy)]
+struct ThetaRow<'a> {
+    n: &'a [f64],
+    y: &'a [f64],
+    d: &'a [f64],
+}
+
+/// Width of the blend of `min(1, θ)` into a C1 function [-].
+const MIN1_BLEND: f64 = 0.05;
+
+/// `min(1, θ)` made C1 by a quadratic over `[1 − δ, 1 + δ]`, δ = [`MIN1_BLEND`].
+fn soft_min1<D: DualNum<Primitive = f64> + Copy>(theta: D) -> D {
+    let r = theta.re();
+    if r <= 1.0 - MIN1_BLEND {
+        theta
+    } else if r >= 1.0 + MIN1_BLEND {
+        D::from(1.0)
+    } else {
+        let e = theta - (1.0 - MIN1_BLEND);
+        theta - e * e / (4.0 * MIN1_BLEND)
+    }
+}
+
+/// The four path rows (all ≥ 0) at node `nt` with θ from `th`.
 fn path_rows<D: DualNum<Primitive = f64> + Copy>(
     x: &[D],
     nt: &NodeTrack,
     gg: &GgDiff,
-    th: (f64, f64, f64),
+    th: Option<ThetaRow<'_>>,
 ) -> [D; NP] {
-    let theta = (x[1] - th.2) * th.1 + th.0;
+    let theta = match th {
+        Some(r) => spline_eval(r.n, r.y, r.d, x[1]),
+        None => D::from(1.0),
+    };
     let [axt, ayt, gt] = apparent(x, nt);
     let [ax_min, ax_max, ay_max, p] = gg.diamond(x[0], gt);
     let aymax = ay_max * theta;
@@ -203,12 +325,12 @@ fn path_rows<D: DualNum<Primitive = f64> + Copy>(
     let ry = sabs(ayt) / aymax;
     let rx = sabs(axt) / amin;
     let row3 = -(rx.ln() * p).exp() - (ry.ln() * p).exp() + 1.0;
-    let th1 = if theta.re() < 1.0 {
-        theta
-    } else {
-        D::from(1.0)
-    };
-    [aymax - ayt, aymax + ayt, row3, ax_max * th1 - axt]
+    [
+        aymax - ayt,
+        aymax + ayt,
+        row3,
+        ax_max * soft_min1(theta) - axt,
+    ]
 }
 
 /// Spatial dynamics and running cost at one end of an interval: (dX/ds, ℓ).
@@ -254,7 +376,10 @@ struct Ocp {
     wj: f64,
     nodes: Vec<NodeTrack>,
     gg: GgDiff,
-    gripmap: Option<GripMap>,
+    /// Lateral cell centres of the map (empty without a map).
+    theta_n: Vec<f64>,
+    /// Per node: θ at the lateral cell centres and the spline's slopes there.
+    theta_rows: Vec<(Vec<f64>, Vec<f64>)>,
     v_max: f64,
     x0: Vec<f64>,
     /// Hessian positions of each interval block's lower-triangle pairs.
@@ -281,14 +406,12 @@ impl Ocp {
     fn cols_node(&self, k: usize) -> [usize; NX] {
         std::array::from_fn(|i| NV * k + i)
     }
-    fn theta(&self, k: usize, n: f64) -> (f64, f64, f64) {
-        match &self.gripmap {
-            Some(m) => {
-                let (t, _, tn) = m.lookup_smooth_grad(self.nodes[k].s, n);
-                (t, tn, n)
-            }
-            None => (1.0, 0.0, n),
-        }
+    fn theta(&self, k: usize) -> Option<ThetaRow<'_>> {
+        (!self.theta_n.is_empty()).then(|| ThetaRow {
+            n: &self.theta_n,
+            y: &self.theta_rows[k].0,
+            d: &self.theta_rows[k].1,
+        })
     }
 
     fn build_hessian_structure(&mut self) {
@@ -353,7 +476,7 @@ impl Ocp {
             let (r, _) = interval(z.as_slice(), a, b, self.ds, self.wj);
             g[NX * k..NX * (k + 1)].copy_from_slice(&r);
             let xn = self.z_node(x, k);
-            let th = self.theta(k, xn[1]);
+            let th = self.theta(k);
             let p = path_rows(xn.as_slice(), a, &self.gg, th);
             let o = NX * self.nn + NP * k;
             g[o..o + NP].copy_from_slice(&p);
@@ -400,7 +523,7 @@ impl Ocp {
         }
         for k in 0..self.nn {
             let xn = self.z_node(x, k);
-            let th = self.theta(k, xn[1]);
+            let th = self.theta(k);
             let nt = &self.nodes[k];
             let gg = &self.gg;
             let (_, jac) = jacobian(
@@ -470,7 +593,7 @@ impl Ocp {
         }
         for k in 0..self.nn {
             let xn = self.z_node(x, k);
-            let th = self.theta(k, xn[1]);
+            let th = self.theta(k);
             let nt = &self.nodes[k];
             let gg = &self.gg;
             let o = NX * self.nn + NP * k;
@@ -712,13 +835,30 @@ fn build(
         x0[o + 5] = sd * (x0[o1 + 3] - x0[o + 3]) / ds;
         x0[o + 6] = sd * (x0[o1 + 4] - x0[o + 4]) / ds;
     }
+    let (theta_n, theta_rows) = match gripmap {
+        Some(m) => {
+            let g = m.grid();
+            let cn: Vec<f64> = (0..g.n_lat()).map(|j| g.cell_center(0, j).1).collect();
+            let rows = nodes
+                .iter()
+                .map(|nt| {
+                    let y: Vec<f64> = cn.iter().map(|&n| m.lookup_smooth(nt.s, n)).collect();
+                    let d = pchip_slopes(&cn, &y);
+                    (y, d)
+                })
+                .collect();
+            (cn, rows)
+        }
+        None => (Vec::new(), Vec::new()),
+    };
     let mut ocp = Ocp {
         nn,
         ds,
         wj: opts.w_jerk,
         nodes,
         gg,
-        gripmap: gripmap.cloned(),
+        theta_n,
+        theta_rows,
         v_max,
         x0,
         h_int: Vec::new(),
@@ -777,8 +917,22 @@ pub fn optimize_with_report(
             .map_err(|e| opt_err(&e))?;
         o.set_string_value("solve_quality_audit", "no", true, false)
             .map_err(|e| opt_err(&e))?;
-        o.set_integer_value("print_level", 0, true, false)
+        o.set_integer_value("print_level", opts.print_level.clamp(0, 12), true, false)
             .map_err(|e| opt_err(&e))?;
+        for (name, value) in &opts.solver_options {
+            let r = if let Ok(i) = value.parse::<i32>() {
+                o.set_integer_value(name, i, true, false)
+            } else if let Ok(x) = value.parse::<f64>() {
+                o.set_numeric_value(name, x, true, false)
+            } else {
+                o.set_string_value(name, value, true, false)
+            };
+            r.map_err(|e| {
+                Error::invalid(format!(
+                    "raceline OCP: solver option {name} = {value:?} rejected: {e:?}"
+                ))
+            })?;
+        }
     }
     app.initialize()
         .map_err(|e| Error::invalid(format!("raceline OCP: solver initialisation: {e:?}")))?;
