@@ -74,3 +74,48 @@ def test_cli_raceline_json(gg_dir, tmp_path):
     for key in ("lap_time_s", "status", "iterations", "solve_time_s"):
         assert key in summary
     assert summary["status"] == "fixed_path" and out.is_file()
+
+
+def _apex(res, a=300.0, b=420.0):
+    m = (res["s"] >= a) & (res["s"] <= b)
+    return float(res["n"][m].mean()), float(res["v"][m].mean())
+
+
+def test_gripmap_zone_moves_the_line_and_costs_time(gg_dir):
+    track = griprace.Track.builtin("ring")
+    base = griprace.optimize_raceline(track, gg_dir, ds=5.0)
+    zone = {"s_start": 300.0, "s_end": 420.0, "n_min": 0.0, "n_max": 8.0, "value": 0.6, "soft": 2.0}
+    gm = griprace.GripMap.uniform(track, 400, 16, w_max=8.0).with_zones([zone])
+    res = griprace.optimize_raceline(track, gg_dir, gm, ds=5.0)
+    assert res["status"] in ("optimal", "acceptable") and res["max_violation"] < 1e-4
+    n0, _ = _apex(base)
+    n1, _ = _apex(res)
+    assert n0 > 1.0 and n1 < n0 - 2.0  # off the slippery apex half, toward the grip
+    assert res["lap_time_s"] > base["lap_time_s"]
+    grippier = griprace.optimize_raceline(track, gg_dir, griprace.GripMap.uniform(track, 400, 16, 1.1, w_max=8.0), ds=5.0)
+    assert grippier["lap_time_s"] < base["lap_time_s"]
+
+
+def test_failed_solve_says_so(gg_dir):
+    track = griprace.Track.builtin("ring")
+    with pytest.raises(ValueError, match="MaximumIterationsExceeded"):
+        griprace.optimize_raceline(track, gg_dir, ds=5.0, max_iter=3)
+
+
+def test_cli_raceline_ocp_with_gripmap(gg_dir, tmp_path):
+    track = griprace.Track.builtin("ring")
+    gm_file = tmp_path / "gm.json"
+    griprace.GripMap.uniform(track, 200, 8, 0.8, w_max=8.0).save(gm_file)
+    out = tmp_path / "r.csv"
+    proc = subprocess.run(
+        [sys.executable, "-m", "griprace.cli", "raceline", "ring", "--gg", str(gg_dir), "--ds", "5",
+         "--gripmap", str(gm_file), "--out", str(out), "--json"],
+        capture_output=True, text=True, check=True,
+    )
+    summary = json.loads(proc.stdout)
+    assert summary["status"] in ("optimal", "acceptable")
+    assert summary["iterations"] > 0 and summary["solve_time_s"] > 0
+    full = griprace.optimize_raceline(track, gg_dir, ds=5.0)
+    assert summary["lap_time_s"] > full["lap_time_s"]  # θ = 0.8 everywhere is slower
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert abs(table[-1, 9] - summary["lap_time_s"]) < 1e-5

@@ -203,7 +203,10 @@ fn deterministic_and_rejects_bad_input() {
         e.contains("n_path[7]") && e.contains("outside the track"),
         "{e}"
     );
-    let o2 = RacelineOptions { ds: -1.0, ..o.clone() };
+    let o2 = RacelineOptions {
+        ds: -1.0,
+        ..o.clone()
+    };
     assert!(err(&n0, &o2).contains("raceline.ds"));
     let g = Grid::for_track(&track, 100, 8, None).unwrap();
     let zero = GripMap::uniform(g, 0.0);

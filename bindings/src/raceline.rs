@@ -45,9 +45,10 @@ fn raceline_dict<'py>(py: Python<'py>, r: &Raceline) -> PyResult<Bound<'py, PyDi
 /// profile along that path is computed; otherwise the minimum-lap-time OCP is solved. Writes
 /// the reference CSV to `out` when given. Returns the columns `s, v, n, chi, ax, ay, jx, jy, t`
 /// and `lap_time_s`, `status`, `iterations`, `solve_time_s`, `max_violation`; a failed or
-/// infeasible solve raises `ValueError` with the solver's status.
+/// infeasible solve raises `ValueError` with the solver's status. `verbose` (0…12) prints the
+/// solver's iteration log.
 #[pyfunction]
-#[pyo3(signature = (track, gg, gripmap = None, *, vehicle = None, ds = 2.0, gg_margin = 0.1, safety_margin = 0.5, v_max = None, fixed_path = None, max_iter = 3000, tol = 1e-6, out = None))]
+#[pyo3(signature = (track, gg, gripmap = None, *, vehicle = None, ds = 2.0, gg_margin = 0.1, safety_margin = 0.5, v_max = None, fixed_path = None, max_iter = 3000, tol = 1e-6, out = None, verbose = 0))]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize_raceline<'py>(
     py: Python<'py>,
@@ -63,6 +64,7 @@ pub fn optimize_raceline<'py>(
     max_iter: usize,
     tol: f64,
     out: Option<PathBuf>,
+    verbose: i32,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = RacelineOptions {
         ds,
@@ -71,6 +73,7 @@ pub fn optimize_raceline<'py>(
         v_max,
         max_iter,
         tol,
+        print_level: verbose,
         ..RacelineOptions::default()
     };
     opts.validate().py()?;

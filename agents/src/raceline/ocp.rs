@@ -16,7 +16,7 @@
 //! * **Path constraints** per node (all `≥ 0`, θ = θ(s_k, n_k) from the map's smooth
 //!   look-up, limits from [`GgDiff`]):
 //!   `θ a_y,max ∓ ã_y`, `1 − (|ã_x|/(θ|a_x,min|))^p − (|ã_y|/(θ a_y,max))^p`,
-//!   `min(1, θ)·a_x,max − ã_x`. The second is `a_x,avail(|ã_y|) − |ã_x| ≥ 0` of §3.7 rewritten
+//!   `θ·a_x,max − ã_x` (θ scales every limit, as in `env-core::gg::utilisation`). The second is `a_x,avail(|ã_y|) − |ã_x| ≥ 0` of §3.7 rewritten
 //!   without its clamps (identical set where `|ã_y| ≤ a_y,max`, except the reference's 1e-3
 //!   floor); its two `|·|` are smoothed as `√(x² + ε²)` with ε = [`ABS_EPS`] (`|x|^p` is not
 //!   twice differentiable at 0 otherwise); the lateral row is split in two smooth rows. The
@@ -28,8 +28,7 @@
 //!   cycles on kinks. The g-g-g-v limits are bicubic Hermite patches over the table
 //!   ([`GgDiff`], not the reference's bilinear interpolation); θ(s_k, n) at each node is the
 //!   cubic Hermite interpolant in n through the map's smooth look-up at the lateral cell
-//!   centres; both use shape-preserving slopes (no overshoot of the data); `min(1, θ)` is
-//!   blended quadratically over ±[`MIN1_BLEND`].
+//!   centres; both use shape-preserving slopes (no overshoot of the data).
 
 #![allow(clippy::needless_range_loop)] // index loops over coupled arrays read clearer here
 
@@ -288,22 +287,6 @@ struct ThetaRow<'a> {
     d: &'a [f64],
 }
 
-/// Width of the blend of `min(1, θ)` into a C1 function [-].
-const MIN1_BLEND: f64 = 0.05;
-
-/// `min(1, θ)` made C1 by a quadratic over `[1 − δ, 1 + δ]`, δ = [`MIN1_BLEND`].
-fn soft_min1<D: DualNum<Primitive = f64> + Copy>(theta: D) -> D {
-    let r = theta.re();
-    if r <= 1.0 - MIN1_BLEND {
-        theta
-    } else if r >= 1.0 + MIN1_BLEND {
-        D::from(1.0)
-    } else {
-        let e = theta - (1.0 - MIN1_BLEND);
-        theta - e * e / (4.0 * MIN1_BLEND)
-    }
-}
-
 /// The four path rows (all ≥ 0) at node `nt` with θ from `th`.
 fn path_rows<D: DualNum<Primitive = f64> + Copy>(
     x: &[D],
@@ -325,12 +308,7 @@ fn path_rows<D: DualNum<Primitive = f64> + Copy>(
     let ry = sabs(ayt) / aymax;
     let rx = sabs(axt) / amin;
     let row3 = -(rx.ln() * p).exp() - (ry.ln() * p).exp() + 1.0;
-    [
-        aymax - ayt,
-        aymax + ayt,
-        row3,
-        ax_max * soft_min1(theta) - axt,
-    ]
+    [aymax - ayt, aymax + ayt, row3, ax_max * theta - axt]
 }
 
 /// Spatial dynamics and running cost at one end of an interval: (dX/ds, ℓ).

@@ -10,7 +10,7 @@
 //! At every node the apparent accelerations of [`apparent_accelerations`] must satisfy the
 //! θ-scaled diamond (θ = `gripmap.lookup_smooth(s, n)`, 1 without a map):
 //! `|ã_y| ≤ θ a_y,max`, `|ã_x| ≤ a_x,avail(θ-scaled limits, ã_y)` and
-//! `ã_x ≤ min(θ, 1)·a_x,max` (θ > 1 cannot raise the power/drag-limited a_x,max of the tables).
+//! `ã_x ≤ θ·a_x,max` (θ scales every limit, as in `griprace_env_core::gg::utilisation`).
 //! The margin is the one the [`GgLookup`] was built with.
 //!
 //! Method: (1) the cornering speed of every node (the lowest speed from below at which the
@@ -72,13 +72,13 @@ struct Node {
     dsig: f64,
 }
 
-/// Limits at (V, g̃) scaled by θ (a_x,max by min(θ, 1)).
+/// Limits at (V, g̃) scaled by θ.
 #[inline]
 fn scaled(gg: &GgLookup, v: f64, g: f64, theta: f64) -> Limits {
     let l = gg.diamond(v, g);
     Limits {
         ax_min: l.ax_min * theta,
-        ax_max: l.ax_max * theta.min(1.0),
+        ax_max: l.ax_max * theta,
         ay_max: l.ay_max * theta,
         p: l.p,
     }

@@ -90,6 +90,7 @@ def optimize_raceline(
     max_iter: int = 3000,
     tol: float = 1e-6,
     out: _Path | None = None,
+    verbose: int = 0,
 ) -> dict[str, Any]:
     """The minimum-lap-time raceline of ``track`` under the g-g-g-v tables in directory ``gg``
     and the belief ``gripmap`` (θ ≡ 1 without), on the grid ``s_k = k·L/N``, N = ⌈L/ds⌉.
@@ -97,7 +98,8 @@ def optimize_raceline(
     speed profile along that path. Returns the columns ``s, v, n, chi, ax, ay, jx, jy, t``
     (numpy arrays) and ``lap_time_s``, ``status`` (``optimal``, ``acceptable``,
     ``fixed_path``), ``iterations``, ``solve_time_s``, ``max_violation``; writes the reference
-    CSV to ``out`` when given. A failed or infeasible solve raises ``ValueError``."""
+    CSV to ``out`` when given. A failed or infeasible solve raises ``ValueError``. ``verbose``
+    (0…12) prints the solver's iteration log."""
 
 def render_png(
     track: Track,

@@ -141,6 +141,10 @@ def cmd_raceline(args: argparse.Namespace) -> int:
         vehicle=args.vehicle,
         ds=args.ds,
         gg_margin=args.gg_margin,
+        safety_margin=args.safety_margin,
+        v_max=args.v_max,
+        max_iter=args.max_iter,
+        verbose=args.verbose,
         fixed_path=np.asarray(args.fixed_path) if args.fixed_path is not None else None,
         out=args.out,
     )
@@ -198,6 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--vehicle", default=None, help="vehicle TOML file (default: the embedded AV21)")
     r.add_argument("--ds", type=float, default=2.0, help="node spacing [m] (default 2)")
     r.add_argument("--gg-margin", type=float, default=0.1, help="relative g-g-g-v margin (default 0.1)")
+    r.add_argument("--safety-margin", type=float, default=0.5, help="car side to track edge [m] (default 0.5)")
+    r.add_argument("--v-max", type=float, default=None, help="speed cap [m/s] (default: the vehicle's)")
+    r.add_argument("--max-iter", type=int, default=3000, help="solver iteration limit (default 3000)")
+    r.add_argument("--verbose", type=int, default=0, help="solver log level 0..12 (default 0)")
     r.add_argument("--fixed-path", type=float, default=None, help="only the speed profile along this lateral offset [m]")
     r.add_argument("--out", default=None, help="CSV to write (reference column layout)")
     r.add_argument("--json", action="store_true", help="print one JSON object")
