@@ -3,7 +3,7 @@
 //!
 //! * **Solver:** POUNCE (`pounce-rs` 0.14, pinned), an Ipopt-like interior-point method in pure
 //!   Rust (`rust-python.md` §7: converges like Ipopt on this problem at 1.1–1.8× its time;
-//!   ripopt was 2.4–7× slower). Options: adaptive barrier, `solve_quality_audit = no` (the
+//!   ripopt was 2.4–7× slower). Options: monotone barrier from μ₀ = [`MU_INIT`], `solve_quality_audit = no` (the
 //!   audit re-solves lap-time problems whose objective gradient looks small), exact Hessian.
 //! * **Grid:** nodes `s_k = k·L/N`, `N = ceil(L/ds)`, closed: interval `N − 1` joins node
 //!   `N − 1` to node 0, so the periodicity `X_0 = X_N` holds by construction.
@@ -61,6 +61,12 @@ const NV: usize = 7;
 const NX: usize = 5;
 /// Number of path-constraint rows per node.
 const NP: usize = 4;
+/// Initial barrier parameter of the monotone (Fiacco–McCormick) barrier strategy. Measured on
+/// one core at 2 m (BENCHMARKS.md): against the adaptive strategy 67–93 instead of 71–121
+/// iterations on Las Vegas, Yas Marina, Monza, Spielberg and IMS, up to 2× faster, and equal or
+/// (by 0.2 %, another local optimum) faster laps; μ₀ = 1e-4 was slower on the road courses, the
+/// default 0.1 slower everywhere.
+const MU_INIT: f64 = 1e-3;
 /// Ipopt's infinity.
 const INF: f64 = 2e19;
 
@@ -891,20 +897,28 @@ pub fn optimize_with_report(
             false,
         )
         .map_err(|e| opt_err(&e))?;
-        o.set_string_value("mu_strategy", "adaptive", true, false)
+        o.set_string_value("mu_strategy", "monotone", true, false)
+            .map_err(|e| opt_err(&e))?;
+        o.set_numeric_value("mu_init", MU_INIT, true, false)
             .map_err(|e| opt_err(&e))?;
         o.set_string_value("solve_quality_audit", "no", true, false)
             .map_err(|e| opt_err(&e))?;
         o.set_integer_value("print_level", opts.print_level.clamp(0, 12), true, false)
             .map_err(|e| opt_err(&e))?;
         for (name, value) in &opts.solver_options {
-            let r = if let Ok(i) = value.parse::<i32>() {
-                o.set_integer_value(name, i, true, false)
-            } else if let Ok(x) = value.parse::<f64>() {
-                o.set_numeric_value(name, x, true, false)
-            } else {
-                o.set_string_value(name, value, true, false)
-            };
+            // Ipopt's option kinds are fixed per name: try integer, then number, then string.
+            let mut r = Err(None);
+            if let Ok(i) = value.parse::<i32>() {
+                r = o.set_integer_value(name, i, true, false).map_err(Some);
+            }
+            if r.is_err()
+                && let Ok(x) = value.parse::<f64>()
+            {
+                r = o.set_numeric_value(name, x, true, false).map_err(Some);
+            }
+            if r.is_err() {
+                r = o.set_string_value(name, value, true, false).map_err(Some);
+            }
             r.map_err(|e| {
                 Error::invalid(format!(
                     "raceline OCP: solver option {name} = {value:?} rejected: {e:?}"
