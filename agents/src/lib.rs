@@ -1,8 +1,10 @@
-//! GripRace agents: the offline raceline optimizer ([`raceline`]), and later the sampling
-//! planner and the tracking controllers. They depend on `griprace-env-core` and never on the
-//! bindings.
+//! GripRace agents: the offline raceline optimizer ([`raceline`]), the sampling planner
+//! ([`planner`]) and the tracking controllers ([`control`]). They depend on
+//! `griprace-env-core` and never on the bindings.
 #![warn(missing_docs)]
 
 pub use griprace_env_core as core;
 
+pub mod control;
+pub mod planner;
 pub mod raceline;

@@ -1,0 +1,18 @@
+//! The GripMap-informed sampling planner (`tum-methods.md` §5.3, Ögretmen et al. 2024, with
+//! the paper's θ-scaled friction check).
+//!
+//! * [`poly`]: the closed-form quartic (longitudinal) and quintic (lateral) profiles;
+//! * [`kinematics`]: Frenet → velocity-frame kinematics;
+//! * [`trajectory`]: the planned trajectory type;
+//! * [`racing_line`]: the offline raceline as periodic functions of s and its time law;
+//! * [`sampling`]: the planner itself.
+
+pub mod kinematics;
+pub mod poly;
+pub mod racing_line;
+pub mod sampling;
+pub mod trajectory;
+
+pub use racing_line::{RacingLine, RlPoint};
+pub use sampling::{EgoState, GripSource, Opponent, PlanStats, Planner, PlannerConfig, Prediction};
+pub use trajectory::{TrajPoint, Trajectory};

@@ -1,0 +1,324 @@
+//! Tests of the sampling planner (`griprace_agents::planner::sampling`).
+
+#[path = "../../env-core/tests/common/mod.rs"]
+mod common;
+
+use griprace_agents::planner::{
+    EgoState, GripSource, Opponent, Planner, PlannerConfig, Prediction, RacingLine, Trajectory,
+};
+use griprace_agents::raceline::{Raceline, RacelineOptions, speed_profile};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables, Limits};
+use griprace_env_core::gripmap::{Grid, GripMap, Zone};
+use griprace_env_core::track::{Track, builtin};
+use griprace_env_core::vehicle::VehicleParams;
+
+const CAR_W: f64 = 1.93;
+const CAR_L: f64 = 4.88;
+
+fn uniform_gg() -> GgLookup {
+    let l = Limits {
+        ax_min: -15.0,
+        ax_max: 8.0,
+        ay_max: 15.0,
+        p: 1.6,
+    };
+    GgLookup::new(&GgTables::uniform(15.0, l).unwrap(), 0.0, Edge::Clamp).unwrap()
+}
+
+/// The ring (stadium) with the speed profile of its centre line as the racing line.
+fn ring_setup() -> (Track, Raceline) {
+    let track = builtin::get("ring").unwrap();
+    let opts = RacelineOptions {
+        ds: 2.0,
+        v_max: Some(60.0),
+        ..RacelineOptions::default()
+    };
+    let gg = GgLookup::new(
+        &GgTables::uniform(
+            15.0,
+            Limits {
+                ax_min: -15.0,
+                ax_max: 8.0,
+                ay_max: 15.0,
+                p: 1.6,
+            },
+        )
+        .unwrap(),
+        0.1,
+        Edge::Clamp,
+    )
+    .unwrap();
+    let n0 = vec![0.0; (track.length() / 2.0).ceil() as usize];
+    let line = speed_profile(&track, &gg, None, &VehicleParams::av21(), &n0, &opts).unwrap();
+    (track, line)
+}
+
+fn planner(track: &Track, line: &Raceline, cfg: PlannerConfig) -> Planner {
+    let rl = RacingLine::new(track, line).unwrap();
+    Planner::new(track, rl, uniform_gg(), CAR_W, CAR_L, cfg).unwrap()
+}
+
+/// The ego exactly on the racing line at `s`.
+fn on_line(track: &Track, p: &Planner, s: f64) -> EgoState {
+    let r = p.racing_line().at(s);
+    EgoState::from_velocity_frame(
+        track,
+        s,
+        r.n,
+        r.v,
+        r.chi,
+        0.0,
+        r.v * r.v * track.sample(s).omega_z,
+    )
+}
+
+fn all_finite(t: &Trajectory) -> bool {
+    t.points.iter().all(|p| {
+        [
+            p.t, p.s, p.s_dot, p.s_ddot, p.n, p.n_dot, p.n_ddot, p.v, p.chi, p.ax, p.ay, p.kappa,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    })
+}
+
+#[test]
+fn solo_plan_follows_the_racing_line() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    // Mid-arc (constant speed on the line): the plan stays on the line.
+    let ego = on_line(&track, &p, 300.0);
+    let traj = p.plan(&ego, &[], GripSource::Uniform(1.0)).unwrap().clone();
+    assert_eq!(traj.points.len(), 30);
+    assert!(all_finite(&traj));
+    assert_eq!(p.stats().candidates, 1200);
+    for q in &traj.points {
+        let r = p.racing_line().at(q.s);
+        assert!(
+            (q.n - r.n).abs() < 0.3,
+            "n {} vs line {} at t = {}",
+            q.n,
+            r.n,
+            q.t
+        );
+        assert!(
+            (q.v - r.v).abs() < 1.5,
+            "v {} vs line {} at t = {}",
+            q.v,
+            r.v,
+            q.t
+        );
+    }
+    // The first sample is the ego state.
+    let q0 = traj.points[0];
+    assert!((q0.s - ego.s).abs() < 1e-9 && (q0.n - ego.n).abs() < 1e-9);
+    assert!((traj.duration() - 3.0).abs() < 1e-12);
+}
+
+#[test]
+fn low_theta_zone_raises_the_cost_of_the_same_candidate() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    // Mid-arc at the line's (grip-limited) speed; the racing-line candidate crosses the zone.
+    let ego = on_line(&track, &p, 300.0);
+    let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
+    let uniform = GripMap::uniform(grid, 1.0).unwrap();
+    let zone = uniform
+        .clone()
+        .with_zones(&[Zone {
+            s_start: 330.0,
+            s_end: 420.0,
+            n_min: -8.0,
+            n_max: 8.0,
+            value: 0.5,
+            soft: 2.0,
+        }])
+        .unwrap();
+    let cfg = p.config().clone();
+    let rl_candidate = (cfg.v_samples - 1) * cfg.n_samples + cfg.n_samples - 1;
+    p.plan(&ego, &[], GripSource::Map(&uniform)).unwrap();
+    let (c0, u0) = (
+        p.candidate_cost(rl_candidate).unwrap(),
+        p.candidate_utilisation(rl_candidate).unwrap(),
+    );
+    p.plan(&ego, &[], GripSource::Map(&zone)).unwrap();
+    let (c1, u1) = (
+        p.candidate_cost(rl_candidate).unwrap(),
+        p.candidate_utilisation(rl_candidate).unwrap(),
+    );
+    eprintln!(
+        "racing-line candidate: uniform cost {c0:?} (u {u0:.3}), zone cost {c1:?} (u {u1:.3})"
+    );
+    assert!(u1 > 1.0 && u0 < 1.0, "utilisation {u0} → {u1}");
+    assert!(c1[4] > c0[4] && c1[0] > c0[0], "{c0:?} vs {c1:?}");
+    // The planner answers the zone by slowing down.
+    let slow = p.trajectory().points.last().unwrap().v;
+    p.plan(&ego, &[], GripSource::Map(&uniform)).unwrap();
+    let fast = p.trajectory().points.last().unwrap().v;
+    assert!(
+        slow < fast - 1.0,
+        "end speed {slow} with the zone vs {fast}"
+    );
+    // The global-model baseline (one θ everywhere) equals the uniform map.
+    p.plan(&ego, &[], GripSource::Uniform(1.0)).unwrap();
+    assert_eq!(p.candidate_cost(rl_candidate).unwrap(), c0);
+}
+
+#[test]
+fn avoids_a_static_car_on_the_line() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    let s0 = 20.0;
+    let ego = on_line(&track, &p, s0);
+    let so = s0 + 70.0;
+    let no = p.racing_line().at(so).n;
+    let opp = Opponent {
+        prediction: Prediction::ConstantSpeed {
+            s: so,
+            n: no,
+            v: 0.0,
+        },
+        length: CAR_L,
+        width: CAR_W,
+    };
+    let traj = p
+        .plan(&ego, &[opp], GripSource::Uniform(1.0))
+        .unwrap()
+        .clone();
+    assert!(all_finite(&traj));
+    let mut min_gap = f64::INFINITY;
+    for q in &traj.points {
+        let (ds, dn) = (q.s - so, q.n - no);
+        if ds.abs() < CAR_L {
+            min_gap = min_gap.min(dn.abs());
+        }
+        assert!(
+            ds.abs() >= CAR_L || dn.abs() >= CAR_W,
+            "overlap at t = {}: Δs = {ds}, Δn = {dn}",
+            q.t
+        );
+    }
+    eprintln!(
+        "static car: lateral gap while alongside {min_gap:.2} m, stats {:?}",
+        p.stats()
+    );
+    assert!(p.stats().valid[3] > 0);
+}
+
+#[test]
+fn plans_across_the_lap_seam() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    let l = track.length();
+    let ego = on_line(&track, &p, l - 20.0);
+    let opp = Opponent {
+        prediction: Prediction::ConstantSpeed {
+            s: 30.0,
+            n: p.racing_line().at(30.0).n,
+            v: 10.0,
+        },
+        length: CAR_L,
+        width: CAR_W,
+    };
+    let traj = p
+        .plan(&ego, &[opp], GripSource::Uniform(1.0))
+        .unwrap()
+        .clone();
+    assert!(all_finite(&traj));
+    assert!(
+        traj.points.windows(2).all(|w| w[1].s > w[0].s),
+        "s must increase"
+    );
+    assert!(
+        traj.points.last().unwrap().s > l,
+        "crosses the seam unwrapped"
+    );
+    // The opponent just past the seam is seen: the proximity cost is non-zero.
+    assert!(p.stats().cost[3] > 0.0, "{:?}", p.stats());
+}
+
+#[test]
+fn deterministic_and_rejects_bad_input() {
+    let (track, line) = ring_setup();
+    let mut a = planner(&track, &line, PlannerConfig::default());
+    let mut b = planner(&track, &line, PlannerConfig::default());
+    let ego = on_line(&track, &a, 333.0);
+    let ta = a.plan(&ego, &[], GripSource::Uniform(0.9)).unwrap().clone();
+    let tb = b.plan(&ego, &[], GripSource::Uniform(0.9)).unwrap().clone();
+    assert_eq!(ta, tb);
+    let bad = EgoState { n: f64::NAN, ..ego };
+    assert!(a.plan(&bad, &[], GripSource::Uniform(1.0)).is_err());
+    assert!(a.plan(&ego, &[], GripSource::Uniform(0.0)).is_err());
+    let cfg = PlannerConfig {
+        horizon: -1.0,
+        ..PlannerConfig::default()
+    };
+    let rl = RacingLine::new(&track, &line).unwrap();
+    let e = Planner::new(&track, rl, uniform_gg(), CAR_W, CAR_L, cfg).unwrap_err();
+    assert!(e.to_string().contains("planner.horizon"), "{e}");
+    let cfg: Result<PlannerConfig, _> = serde_json::from_str(r#"{"horizon": 2.0, "bogus": 1}"#);
+    assert!(cfg.is_err());
+}
+
+/// The reference's ex2 overtake on the TUM Las Vegas track (`tum-methods.md` §5.5, §8), with
+/// perfect tracking: ego at 90 m/s on the racing line, an opponent 140 m ahead on the line at
+/// a constant 70 m/s, 3D friction check, 130 cycles of 0.1 s. The reference passes at
+/// t ≈ 7.6 s with a closest approach of 4.13 m.
+#[test]
+fn ex2_overtake_on_las_vegas_perfect_tracking() {
+    let Some(dir) = common::data_dir() else {
+        return;
+    };
+    let track =
+        griprace_env_core::track::io::load(&dir.join("tum3d/lvms_3d_rl_as_ref_smoothed.csv"), None)
+            .unwrap();
+    let line =
+        Raceline::load_csv(&dir.join("tum3d/lvms_3d_rl_as_ref_dallaraAV21_gg_0.1.csv")).unwrap();
+    let tables = GgTables::load_dir(&dir.join("gg/dallaraAV21")).unwrap();
+    let gg = GgLookup::new(&tables, 0.0, Edge::Clamp).unwrap();
+    let rl = RacingLine::new(&track, &line).unwrap();
+    let mut p = Planner::new(&track, rl, gg, CAR_W, CAR_L, PlannerConfig::default()).unwrap();
+    let l = track.length();
+    let mut ego =
+        EgoState::from_velocity_frame(&track, 1109.317658, 0.102435, 90.0, 0.000306, 0.0, 2.183784);
+    let (mut s_ego, mut s_opp) = (ego.s, 1250.0);
+    let (v_opp, n_opp) = (70.0, 0.0);
+    let (mut pass_t, mut min_d) = (None, f64::INFINITY);
+    for cycle in 0..130 {
+        let t = cycle as f64 * 0.1;
+        let opp = Opponent {
+            prediction: Prediction::ConstantSpeed {
+                s: s_opp % l,
+                n: n_opp,
+                v: v_opp,
+            },
+            length: CAR_L,
+            width: CAR_W,
+        };
+        let traj = p.plan(&ego, &[opp], GripSource::Uniform(1.0)).unwrap();
+        let q = traj.sample(0.1).unwrap();
+        let ds_step = q.s - traj.points[0].s;
+        s_ego += ds_step;
+        s_opp += v_opp * 0.1;
+        ego = EgoState {
+            s: q.s % l,
+            s_dot: q.s_dot,
+            s_ddot: q.s_ddot,
+            n: q.n,
+            n_dot: q.n_dot,
+            n_ddot: q.n_ddot,
+        };
+        let d = ((s_ego - s_opp).powi(2) + (q.n - n_opp).powi(2)).sqrt();
+        min_d = min_d.min(d);
+        if pass_t.is_none() && s_ego > s_opp {
+            pass_t = Some(t + 0.1);
+        }
+    }
+    eprintln!(
+        "ex2 (perfect tracking): passed at {pass_t:?} s, closest approach {min_d:.2} m, final gap {:.1} m",
+        s_ego - s_opp
+    );
+    let t_pass = pass_t.expect("the ego must pass");
+    assert!(t_pass < 12.0, "pass at {t_pass} s");
+    assert!(min_d > 2.0, "closest approach {min_d} m");
+}
