@@ -139,12 +139,14 @@ fn low_theta_zone_raises_the_cost_of_the_same_candidate() {
     p.plan(&ego, &[], GripSource::Map(&uniform)).unwrap();
     let (c0, u0) = (
         p.candidate_cost(rl_candidate).unwrap(),
-        p.candidate_utilisation(rl_candidate).unwrap(),
+        p.candidate_utilisation(rl_candidate, GripSource::Map(&uniform))
+            .unwrap(),
     );
     p.plan(&ego, &[], GripSource::Map(&zone)).unwrap();
     let (c1, u1) = (
         p.candidate_cost(rl_candidate).unwrap(),
-        p.candidate_utilisation(rl_candidate).unwrap(),
+        p.candidate_utilisation(rl_candidate, GripSource::Map(&zone))
+            .unwrap(),
     );
     eprintln!(
         "racing-line candidate: uniform cost {c0:?} (u {u0:.3}), zone cost {c1:?} (u {u1:.3})"

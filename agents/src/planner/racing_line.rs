@@ -171,7 +171,10 @@ impl RacingLine {
 /// nodes over `length`.
 fn resample(line: &Raceline, length: f64, nn: usize) -> Result<Raceline> {
     let m = line.s.len();
-    if line.s.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) || line.s[m - 1] >= length || line.s[0] < 0.0 {
+    if line.s.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
+        || line.s[m - 1] >= length
+        || line.s[0] < 0.0
+    {
         return Err(Error::invalid(
             "racing line: s must increase strictly within [0, track length)",
         ));

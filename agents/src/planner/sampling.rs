@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
-use griprace_env_core::gg::{GgLookup, Limits, apparent_accelerations, utilisation_diamond};
+use griprace_env_core::gg::{GgLookup, apparent_accelerations, utilisation_diamond};
 use griprace_env_core::gripmap::GripMap;
 use griprace_env_core::track::{Track, TrackSample};
 use griprace_env_core::vehicle::G;
@@ -290,7 +290,6 @@ struct CandStat {
     j_n: f64,
     j_p: f64,
     j_grip: f64,
-    u_peak: f64,
 }
 
 /// A feasibility check: (enabled, violation measure of a candidate, largest valid measure).
@@ -306,6 +305,8 @@ struct LongPoint {
     n_dot_rl: f64,
     n_ddot_rl: f64,
     v_rl: f64,
+    /// sin μ, cos μ, sin φ, cos φ of the track there (the apparent accelerations).
+    trig: [f64; 4],
 }
 
 /// The sampling planner for one car on one track and racing line.
@@ -454,9 +455,10 @@ impl Planner {
         ])
     }
 
-    /// Peak θ-scaled utilisation (belief) of candidate `c` in the last cycle.
-    pub fn candidate_utilisation(&self, c: usize) -> Option<f64> {
-        self.stats.get(c).map(|s| s.u_peak)
+    /// Peak θ-scaled utilisation of candidate `c` of the last cycle under `grip` (recomputed
+    /// exactly; the cycle itself skips it wherever the point is well inside the limits).
+    pub fn candidate_utilisation(&self, c: usize, grip: GripSource<'_>) -> Option<f64> {
+        (c < self.cfg.candidates()).then(|| self.peak_utilisation(c, &grip))
     }
 
     /// θ at (s, n) from `grip`.
@@ -559,6 +561,10 @@ impl Planner {
                     n_dot_rl: rl.dn * sd,
                     n_ddot_rl: rl.ddn * sd * sd + rl.dn * sdd,
                     v_rl: rl.v,
+                    trig: {
+                        let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
+                        [sm, cm, sp, cp]
+                    },
                 };
             }
         }
@@ -652,7 +658,7 @@ impl Planner {
                         Quintic::from_bc(ego.n, ego.n_dot, ego.n_ddot, n_e, nd_e, ndd_e, big_t)
                     };
                     self.lat_polys[c] = poly;
-                    self.stats[c] = self.evaluate(i, &poly, relative, &grip, half_w, length);
+                    self.stats[c] = self.evaluate_geometry(i, &poly, relative, half_w, length);
                 }
             }
         }
@@ -677,6 +683,30 @@ impl Planner {
             ),
         ];
         for (q, (on, measure, limit)) in checks.iter().enumerate() {
+            if q == 2 {
+                // Friction and grip cost, only for the candidates still valid; a candidate
+                // that fails the filter stops at its first failing point (its measure is then
+                // a lower bound, made exact below if every candidate fails).
+                let early = cfg.friction_filter;
+                let mut any_pass = false;
+                for c in 0..nc {
+                    if self.valid[c] {
+                        let (f, jg) = self.evaluate_friction(c, &grip, early);
+                        self.stats[c].friction = f;
+                        self.stats[c].j_grip = jg;
+                        any_pass |= f <= 0.0;
+                    }
+                }
+                if early && !any_pass {
+                    for c in 0..nc {
+                        if self.valid[c] {
+                            let (f, jg) = self.evaluate_friction(c, &grip, false);
+                            self.stats[c].friction = f;
+                            self.stats[c].j_grip = jg;
+                        }
+                    }
+                }
+            }
             if *on {
                 let mut any = false;
                 let mut best = (f64::INFINITY, usize::MAX);
@@ -727,7 +757,7 @@ impl Planner {
             st.j_p,
             st.j_grip,
         ];
-        last.peak_utilisation = st.u_peak;
+        last.peak_utilisation = self.peak_utilisation(c, &grip);
         self.last = last;
 
         // Output: the chosen candidate's samples.
@@ -771,34 +801,157 @@ impl Planner {
         }
     }
 
-    /// Checks and costs of one candidate.
-    fn evaluate(
+    /// Lateral sample `j` of candidate (profile `i`, `poly`, `relative`): (n, ṅ, n̈).
+    #[inline(always)]
+    fn lateral(&self, i: usize, j: usize, poly: &Quintic, relative: bool) -> (f64, f64, f64) {
+        let lp = &self.long[i * self.cfg.num_samples + j];
+        let [mut n, mut nd, mut ndd, _] = poly.eval(self.times[j]);
+        if relative {
+            n += lp.n_rl;
+            nd += lp.n_dot_rl;
+            ndd += lp.n_ddot_rl;
+        }
+        (n, nd, ndd)
+    }
+
+    /// Geometry and the cheap costs of one candidate: curvature, track band, speed and lateral
+    /// deviation, opponent proximity and collisions (friction and grip: [`Self::evaluate_friction`]).
+    fn evaluate_geometry(
         &self,
         i: usize,
         poly: &Quintic,
         relative: bool,
-        grip: &GripSource<'_>,
         half_w: f64,
         length: f64,
     ) -> CandStat {
         let cfg = &self.cfg;
         let nt = cfg.num_samples;
-        let m = cfg.gg_abs_margin;
         let mut st = CandStat {
             kappa: 0.0,
             band: f64::NEG_INFINITY,
-            friction: f64::NEG_INFINITY,
+            friction: f64::INFINITY,
             ..CandStat::default()
         };
         let n_opp = self.preds.len() / nt.max(1);
+        let reach_s = 0.5 * self.car_length + cfg.collision_margin;
+        let reach_n = 0.5 * self.car_width + cfg.collision_margin;
         for j in 0..nt {
-            let p = self.point(i, j, poly, relative);
             let tr = &self.samples[i * nt + j];
             let lp = &self.long[i * nt + j];
-            st.kappa = st.kappa.max(p.kappa.abs());
-            let band = (tr.w_right + half_w - p.n).max(p.n - (tr.w_left - half_w));
+            let (n, nd, ndd) = self.lateral(i, j, poly, relative);
+            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, tr.omega_z, tr.domega_z);
+            st.kappa = st.kappa.max((f.ay / f.v2).abs());
+            let band = (tr.w_right + half_w - n).max(n - (tr.w_left - half_w));
             st.band = st.band.max(band);
-            // Friction under θ of the belief.
+            if j + 1 < nt {
+                let dt = self.times[j + 1] - self.times[j];
+                let dv = (f.v - lp.v_rl) / lp.v_rl.max(1.0);
+                st.j_v += cfg.w_v * dv * dv * dt;
+                let dn = lp.n_rl - n;
+                st.j_n += cfg.w_n * dn * dn * dt;
+                for o in 0..n_opp {
+                    let (so, no, _, _) = self.preds[o * nt + j];
+                    let ds = wrap_half(tr.s - so, length);
+                    let dn = n - no;
+                    let arg = -cfg.k_s * ds * ds - cfg.k_n * dn * dn;
+                    if arg > -60.0 {
+                        st.j_p += cfg.w_p * arg.exp() * dt;
+                    }
+                }
+            }
+            for o in 0..n_opp {
+                let (so, no, hl, hw) = self.preds[o * nt + j];
+                let ds = wrap_half(tr.s - so, length);
+                if ds.abs() < hl + reach_s && (n - no).abs() < hw + reach_n {
+                    st.collisions += 1;
+                }
+            }
+        }
+        st
+    }
+
+    /// The friction filter's measure (largest excess over the θ-scaled limits plus the
+    /// absolute margin, ≤ 0: passes) and the grip-overuse cost of candidate `c`; with
+    /// `early_exit` it stops at the first failing point. The hot loop: no trigonometry, and
+    /// the diamond's powers only outside the inscribed L1 diamond.
+    fn evaluate_friction(&self, c: usize, grip: &GripSource<'_>, early_exit: bool) -> (f64, f64) {
+        let cfg = &self.cfg;
+        let (nt, nl, nlat) = (cfg.num_samples, cfg.v_samples, cfg.n_samples);
+        let i = (c / nlat) % nl;
+        let relative = c >= nl * nlat;
+        let poly = self.lat_polys[c];
+        let m = cfg.gg_abs_margin;
+        let (mut friction, mut j_grip) = (f64::NEG_INFINITY, 0.0);
+        for j in 0..nt {
+            let tr = &self.samples[i * nt + j];
+            let lp = &self.long[i * nt + j];
+            let (n, nd, ndd) = self.lateral(i, j, &poly, relative);
+            let (sd, sdd) = (lp.s_dot, lp.s_ddot);
+            let f = fast_kinematics(sd, sdd, n, nd, ndd, tr.omega_z, tr.domega_z);
+            // Apparent accelerations (env-core's `apparent_accelerations`, with sin/cos of χ
+            // from the kinematics and the track's trigonometry precomputed).
+            let (axt, ayt, g) = if cfg.friction_2d {
+                (f.ax, f.ay, G)
+            } else {
+                let [sm, cm, sp, cp] = lp.trig;
+                let w_dot = nd * tr.omega_x * sd + n * tr.domega_x * sd * sd + n * tr.omega_x * sdd;
+                let v_omega = f.v * sd * (-tr.omega_x * f.sc + tr.omega_y * f.cc);
+                (
+                    f.ax + G * (-sm * f.cc + cm * sp * f.sc),
+                    f.ay + G * (sm * f.sc + cm * sp * f.cc),
+                    (w_dot - v_omega + G * cm * cp).max(0.0),
+                )
+            };
+            let base = self.gg.diamond(f.v, g);
+            let theta = Self::theta(grip, tr.s, n);
+            let (a, b, cx) = (
+                theta * base.ax_min.abs(),
+                theta * base.ay_max,
+                theta * base.ax_max,
+            );
+            let (x, y) = (axt.abs(), ayt.abs());
+            let mut over = 0.0;
+            if x / a + y / b <= 1.0 && axt <= cx {
+                // Inside the inscribed L1 diamond (p ≥ 1) and under a_x,max: u ≤ 1, passes.
+                friction = friction.max(-m);
+            } else {
+                let (xp, yp) = ((x / a).powf(base.p), (y / b).powf(base.p));
+                let drive = if axt > 0.0 { axt / cx } else { 0.0 };
+                if xp + yp <= 1.0 && drive <= 1.0 {
+                    // u ≤ 1: inside the limits, so inside them plus the margin too.
+                    friction = friction.max(-m);
+                } else {
+                    over = (xp + yp).powf(1.0 / base.p).max(drive) - 1.0;
+                    // The reference's test with the absolute margin.
+                    let ry_p = if y >= b { 1.0 } else { yp };
+                    let avail = a * (1.0 - ry_p).max(1e-3).powf(1.0 / base.p);
+                    let excess = (y - b - m).max(x - avail - m).max(axt - cx - m);
+                    friction = friction.max(excess);
+                    if early_exit && excess > 0.0 {
+                        return (friction, f64::INFINITY);
+                    }
+                }
+            }
+            if j + 1 < nt {
+                let dt = self.times[j + 1] - self.times[j];
+                j_grip += cfg.w_grip * over * over * dt;
+            }
+        }
+        (friction, j_grip)
+    }
+
+    /// Exact peak θ-scaled utilisation (`utilisation_diamond`) of candidate `c` of the last
+    /// cycle under `grip`.
+    fn peak_utilisation(&self, c: usize, grip: &GripSource<'_>) -> f64 {
+        let cfg = &self.cfg;
+        let (nt, nl, nlat) = (cfg.num_samples, cfg.v_samples, cfg.n_samples);
+        let i = (c / nlat) % nl;
+        let relative = c >= nl * nlat;
+        let poly = self.lat_polys[c];
+        let mut u_peak: f64 = 0.0;
+        for j in 0..nt {
+            let p = self.point(i, j, &poly, relative);
+            let tr = &self.samples[i * nt + j];
             let (axt, ayt, g) = if cfg.friction_2d {
                 (p.ax, p.ay, G)
             } else {
@@ -807,49 +960,42 @@ impl Planner {
             };
             let base = self.gg.diamond(p.v, g);
             let theta = Self::theta(grip, tr.s, p.n);
-            let l = Limits {
-                ax_min: base.ax_min * theta,
-                ax_max: base.ax_max * theta,
-                ay_max: base.ay_max * theta,
-                p: base.p,
-            };
-            let avail = GgLookup::ax_available(&l, ayt);
-            let excess = (ayt.abs() - l.ay_max - m)
-                .max(axt.abs() - avail - m)
-                .max(axt - l.ax_max - m);
-            st.friction = st.friction.max(excess);
-            let u = utilisation_diamond(&base, theta, axt, ayt);
-            st.u_peak = st.u_peak.max(u);
-            if j + 1 < nt {
-                let dt = self.times[j + 1] - self.times[j];
-                let dv = (p.v - lp.v_rl) / lp.v_rl.max(1.0);
-                st.j_v += cfg.w_v * dv * dv * dt;
-                let dn = lp.n_rl - p.n;
-                st.j_n += cfg.w_n * dn * dn * dt;
-                let over = (u - 1.0).max(0.0);
-                st.j_grip += cfg.w_grip * over * over * dt;
-                for o in 0..n_opp {
-                    let (so, no, _, _) = self.preds[o * nt + j];
-                    let ds = wrap_half(tr.s - so, length);
-                    let dn = p.n - no;
-                    st.j_p += cfg.w_p * (-cfg.k_s * ds * ds - cfg.k_n * dn * dn).exp() * dt;
-                }
-            }
-            for o in 0..n_opp {
-                let (so, no, hl, hw) = self.preds[o * nt + j];
-                let ds = wrap_half(tr.s - so, length);
-                let dn = p.n - no;
-                let reach_s = hl + 0.5 * self.car_length + cfg.collision_margin;
-                let reach_n = hw + 0.5 * self.car_width + cfg.collision_margin;
-                if ds.abs() < reach_s && dn.abs() < reach_n {
-                    st.collisions += 1;
-                }
-            }
+            u_peak = u_peak.max(utilisation_diamond(&base, theta, axt, ayt));
         }
-        if !st.u_peak.is_finite() {
-            st.u_peak = f64::INFINITY;
-        }
-        st
+        u_peak
+    }
+}
+
+/// Velocity-frame kinematics without trigonometry: V², V, cos χ, sin χ, a_x, a_y
+/// (`tum-methods.md` §5.3 Step 4; equal to [`frenet_to_velocity`]).
+#[derive(Debug, Clone, Copy)]
+struct Fast {
+    v2: f64,
+    v: f64,
+    cc: f64,
+    sc: f64,
+    ax: f64,
+    ay: f64,
+}
+
+#[inline(always)]
+fn fast_kinematics(sd: f64, sdd: f64, n: f64, nd: f64, ndd: f64, oz: f64, doz: f64) -> Fast {
+    let q = 1.0 - n * oz;
+    let qsd = q * sd;
+    let v2 = (qsd * qsd + nd * nd).max(1e-18);
+    let v = v2.sqrt();
+    let iv = 1.0 / v;
+    let w = doz * sd * n + oz * nd;
+    let ax = (sd * sdd * q * q - sd * sd * q * w + nd * ndd) * iv;
+    let ay =
+        (sd * nd * (w + oz * nd) - sdd * nd * q + sd * sd * sd * oz * q * q + sd * ndd * q) * iv;
+    Fast {
+        v2,
+        v,
+        cc: qsd * iv,
+        sc: nd * iv,
+        ax,
+        ay,
     }
 }
 
@@ -887,6 +1033,41 @@ impl<const N: usize> StackBuf<N> {
             &mut self.heap
         } else {
             &mut self.buf[..self.len]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hot loop's kinematics equal the reference formulas of [`frenet_to_velocity`].
+    #[test]
+    fn fast_kinematics_match() {
+        let mut seed = 99u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..10_000 {
+            let (sd, sdd, n, nd, ndd) = (
+                40.0 + 40.0 * r(),
+                10.0 * r(),
+                8.0 * r(),
+                5.0 * r(),
+                5.0 * r(),
+            );
+            let (oz, doz) = (0.02 * r(), 1e-3 * r());
+            let a = frenet_to_velocity(sd, sdd, n, nd, ndd, oz, doz);
+            let b = fast_kinematics(sd, sdd, n, nd, ndd, oz, doz);
+            let tol = |x: f64| 1e-9 * (1.0 + x.abs());
+            assert!((a.v - b.v).abs() < tol(a.v));
+            assert!((a.ax - b.ax).abs() < tol(a.ax), "{} {}", a.ax, b.ax);
+            assert!((a.ay - b.ay).abs() < tol(a.ay), "{} {}", a.ay, b.ay);
+            assert!((a.chi.cos() - b.cc).abs() < 1e-9 && (a.chi.sin() - b.sc).abs() < 1e-9);
+            assert!((a.kappa - b.ay / b.v2).abs() < tol(a.kappa));
         }
     }
 }

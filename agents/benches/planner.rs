@@ -1,0 +1,83 @@
+//! One planning cycle of the sampling planner (1200 candidates × 30 points, one opponent) on
+//! the TUM Las Vegas track at the ex2 overtake state, with the belief GripMap look-ups and
+//! without them (θ ≡ 1), interleaved in one run on one core: the overhead ratio (paper:
+//! 0.77 %) and the time per cycle (reference Python planner ≈ 115–120 ms on this machine).
+//! Run: `cargo bench -p griprace-agents --bench planner`.
+
+#[path = "../../env-core/tests/common/mod.rs"]
+mod common;
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use griprace_agents::planner::{
+    EgoState, GripSource, Opponent, Planner, PlannerConfig, Prediction, RacingLine,
+};
+use griprace_agents::raceline::Raceline;
+use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gripmap::{Grid, GripMap, Plateau, RefLine};
+use griprace_env_core::track::io;
+
+fn main() {
+    let Some(dir) = common::data_dir() else {
+        return;
+    };
+    let track = io::load(&dir.join("tum3d/lvms_3d_rl_as_ref_smoothed.csv"), None).unwrap();
+    let line =
+        Raceline::load_csv(&dir.join("tum3d/lvms_3d_rl_as_ref_dallaraAV21_gg_0.1.csv")).unwrap();
+    let tables = GgTables::load_dir(&dir.join("gg/dallaraAV21")).unwrap();
+    let gg = GgLookup::new(&tables, 0.0, Edge::Clamp).unwrap();
+    let rl = RacingLine::new(&track, &line).unwrap();
+    let cfg = PlannerConfig::default();
+    let mut p = Planner::new(&track, rl, gg, 1.93, 4.88, cfg.clone()).unwrap();
+    // The paper's Las Vegas belief: full grip on the line, −35 % at the outside.
+    let grid = Grid::for_track(&track, (track.length() / 2.0) as usize, 40, None).unwrap();
+    let plateau = Plateau {
+        peak: 1.0,
+        floor: 0.65,
+        half_width: 3.0,
+        falloff: 4.0,
+    };
+    let map = GripMap::plateau(grid, &RefLine::constant(0.0), &plateau).unwrap();
+    let ego =
+        EgoState::from_velocity_frame(&track, 1109.317658, 0.102435, 90.0, 0.000306, 0.0, 2.183784);
+    let opp = [Opponent {
+        prediction: Prediction::ConstantSpeed {
+            s: 1250.0,
+            n: 0.0,
+            v: 70.0,
+        },
+        length: 4.88,
+        width: 1.93,
+    }];
+    let rounds = 7;
+    let per = 60;
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        for (grip, out) in [
+            (GripSource::Map(&map), &mut with),
+            (GripSource::Uniform(1.0), &mut without),
+        ] {
+            let t0 = Instant::now();
+            for _ in 0..per {
+                black_box(p.plan(black_box(&ego), &opp, grip).unwrap());
+            }
+            out.push(t0.elapsed().as_secs_f64() * 1e3 / per as f64);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (a, b) = (median(&mut with), median(&mut without));
+    println!(
+        "planner cycle ({} candidates × {} points, 1 opponent, one core): with GripMap {a:.3} ms, \
+         without {b:.3} ms, overhead {:+.2} % (paper 0.77 %); vs the reference Python planner's \
+         ≈ 117 ms: {:.0}× faster",
+        cfg.candidates(),
+        cfg.num_samples,
+        100.0 * (a / b - 1.0),
+        117.0 / a
+    );
+    println!("stats of the last cycle: {:?}", p.stats());
+}
