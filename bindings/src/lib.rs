@@ -8,6 +8,7 @@ mod arrays;
 mod errors;
 mod gg;
 mod gripmap;
+mod planner;
 mod raceline;
 mod render;
 mod track;
@@ -22,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gg::load_gg, m)?)?;
     m.add_function(wrap_pyfunction!(gg::generate_gg, m)?)?;
     m.add_function(wrap_pyfunction!(raceline::optimize_raceline, m)?)?;
+    m.add_function(wrap_pyfunction!(planner::bench_planner, m)?)?;
     m.add("THETA_MIN", griprace_env_core::gripmap::THETA_MIN)?;
     m.add("THETA_MAX", griprace_env_core::gripmap::THETA_MAX)?;
     Ok(())

@@ -5,8 +5,10 @@
 //! * [`kinematics`]: Frenet → velocity-frame kinematics;
 //! * [`trajectory`]: the planned trajectory type;
 //! * [`racing_line`]: the offline raceline as periodic functions of s and its time law;
-//! * [`sampling`]: the planner itself.
+//! * [`sampling`]: the planner itself;
+//! * [`bench`]: the planner benchmark (with and without the GripMap look-ups).
 
+pub mod bench;
 pub mod kinematics;
 pub mod poly;
 pub mod racing_line;

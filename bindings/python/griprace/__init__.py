@@ -11,7 +11,16 @@ Numeric convention of every method: scalar inputs give Python floats, array inpu
 shape, broadcast together) give float64 numpy arrays of the broadcast shape.
 """
 
-from ._core import GripMap, Track, builtin_tracks, generate_gg, load_gg, optimize_raceline, render_png
+from ._core import (
+    GripMap,
+    Track,
+    bench_planner,
+    builtin_tracks,
+    generate_gg,
+    load_gg,
+    optimize_raceline,
+    render_png,
+)
 from ._core import __version__ as _core_version
 
 __version__ = "0.1.0"
@@ -29,6 +38,7 @@ if _core_version != __version__:  # pragma: no cover - only on a stale editable 
 __all__ = [
     "GripMap",
     "Track",
+    "bench_planner",
     "builtin_tracks",
     "generate_gg",
     "load_gg",

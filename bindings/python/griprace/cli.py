@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import GripMap, Track, __version__, builtin_tracks, generate_gg, optimize_raceline
+from . import GripMap, Track, __version__, bench_planner, builtin_tracks, generate_gg, optimize_raceline
 
 #: Ground-truth map of the demo (the Las Vegas-style map): plateau around the reference line.
 DEMO_PLATEAU = {"n_ref": 0.0, "half_width": 4.0, "falloff": 3.0, "peak": 1.0, "floor": 0.65}
@@ -171,6 +171,24 @@ def cmd_raceline(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    if args.what != "planner":
+        raise ValueError(f"unknown benchmark {args.what!r}; available: planner")
+    track = _track(args.track)
+    res = bench_planner(track, args.gg, raceline=args.raceline, rounds=args.rounds, per_round=args.per_round)
+    res = {"benchmark": "planner", "track": track.name, **res}
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"planner cycle ({res['candidates']} candidates x {res['points']} points, 1 opponent, {track.name})")
+        print(f"with GripMap     {res['cycle_ms_with_gripmap']:.3f} ms")
+        print(f"without GripMap  {res['cycle_ms_without_gripmap']:.3f} ms")
+        print(f"overhead         {100 * (res['overhead_ratio'] - 1):+.2f} % (paper: 0.77 %)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="griprace", description="GripRace command line")
     p.add_argument("--version", action="version", version=f"griprace {__version__}")
@@ -210,6 +228,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="CSV to write (reference column layout)")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=cmd_raceline)
+    b = sub.add_parser("bench", help="benchmarks (planner: one planning cycle with and without the GripMap)")
+    b.add_argument("what", choices=["planner"], help="what to time")
+    b.add_argument("--track", default="lvms_oval", help="built-in track name or track file (default lvms_oval)")
+    b.add_argument("--gg", required=True, help="directory of the g-g-g-v tables (.npy)")
+    b.add_argument("--raceline", default=None, help="racing-line CSV on the track's grid (default: centre-line speed profile)")
+    b.add_argument("--rounds", type=int, default=5, help="alternations of the two variants (default 5)")
+    b.add_argument("--per-round", type=int, default=40, help="cycles per variant and round (default 40)")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.set_defaults(func=cmd_bench)
     return p
 
 
