@@ -80,4 +80,39 @@ fn main() {
         117.0 / a
     );
     println!("stats of the last cycle: {:?}", p.stats());
+
+    // The rayon-parallel mode on a larger sampling (80 end speeds × 30 offsets × 2 sets).
+    let big = PlannerConfig {
+        v_samples: 80,
+        n_samples: 30,
+        ..cfg.clone()
+    };
+    let threads = rayon::current_num_threads();
+    let mut ms = [0.0; 2];
+    for (k, parallel) in [false, true].into_iter().enumerate() {
+        let c = PlannerConfig {
+            parallel,
+            ..big.clone()
+        };
+        let rl = RacingLine::new(&track, &line).unwrap();
+        let gg = GgLookup::new(&tables, 0.0, Edge::Clamp).unwrap();
+        let mut q = Planner::new(&track, rl, gg, 1.93, 4.88, c).unwrap();
+        let mut v = Vec::new();
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            for _ in 0..20 {
+                black_box(q.plan(&ego, &opp, GripSource::Map(&map)).unwrap());
+            }
+            v.push(t0.elapsed().as_secs_f64() * 1e3 / 20.0);
+        }
+        ms[k] = median(&mut v);
+    }
+    println!(
+        "larger sampling ({} candidates × {} points): one thread {:.3} ms, rayon ({threads} threads) {:.3} ms: {:.2}× faster",
+        big.candidates(),
+        big.num_samples,
+        ms[0],
+        ms[1],
+        ms[0] / ms[1]
+    );
 }

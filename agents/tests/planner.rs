@@ -248,6 +248,21 @@ fn deterministic_and_rejects_bad_input() {
     let ta = a.plan(&ego, &[], GripSource::Uniform(0.9)).unwrap().clone();
     let tb = b.plan(&ego, &[], GripSource::Uniform(0.9)).unwrap().clone();
     assert_eq!(ta, tb);
+    // The rayon-parallel mode gives the same plan bit for bit.
+    let mut par = planner(
+        &track,
+        &line,
+        PlannerConfig {
+            parallel: true,
+            ..PlannerConfig::default()
+        },
+    );
+    let tp = par
+        .plan(&ego, &[], GripSource::Uniform(0.9))
+        .unwrap()
+        .clone();
+    assert_eq!(ta, tp);
+    assert_eq!(a.stats(), par.stats());
     let bad = EgoState { n: f64::NAN, ..ego };
     assert!(a.plan(&bad, &[], GripSource::Uniform(1.0)).is_err());
     assert!(a.plan(&ego, &[], GripSource::Uniform(0.0)).is_err());

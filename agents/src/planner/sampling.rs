@@ -8,6 +8,7 @@
 //! window, widths, opponent distances), three opponent prediction modes, and no allocation per
 //! cycle once the buffers have grown to the configured sampling.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
@@ -72,6 +73,8 @@ pub struct PlannerConfig {
     pub collision_check: bool,
     /// Extra clearance of the collision check, per direction [m].
     pub collision_margin: f64,
+    /// Evaluate the candidates on rayon's pool (for larger samplings; off: one thread).
+    pub parallel: bool,
 }
 
 impl Default for PlannerConfig {
@@ -99,6 +102,7 @@ impl Default for PlannerConfig {
             friction_2d: false,
             collision_check: true,
             collision_margin: 0.3,
+            parallel: false,
         }
     }
 }
@@ -658,13 +662,25 @@ impl Planner {
                         Quintic::from_bc(ego.n, ego.n_dot, ego.n_ddot, n_e, nd_e, ndd_e, big_t)
                     };
                     self.lat_polys[c] = poly;
-                    self.stats[c] = self.evaluate_geometry(i, &poly, relative, half_w, length);
                 }
             }
         }
+        let nc = cfg.candidates();
+        let mut stats = std::mem::take(&mut self.stats);
+        {
+            let geometry = |(c, st): (usize, &mut CandStat)| {
+                let (i, relative) = ((c / nlat) % nl, c >= nl * nlat);
+                *st = self.evaluate_geometry(i, &self.lat_polys[c], relative, half_w, length);
+            };
+            if cfg.parallel {
+                stats[..nc].par_iter_mut().enumerate().for_each(geometry);
+            } else {
+                stats[..nc].iter_mut().enumerate().for_each(geometry);
+            }
+        }
+        self.stats = stats;
 
         // Step 5: the checks, each soft; then Step 6: the cheapest valid candidate.
-        let nc = cfg.candidates();
         self.valid[..nc].fill(true);
         let mut last = PlanStats {
             candidates: nc,
@@ -688,23 +704,10 @@ impl Planner {
                 // that fails the filter stops at its first failing point (its measure is then
                 // a lower bound, made exact below if every candidate fails).
                 let early = cfg.friction_filter;
-                let mut any_pass = false;
-                for c in 0..nc {
-                    if self.valid[c] {
-                        let (f, jg) = self.evaluate_friction(c, &grip, early);
-                        self.stats[c].friction = f;
-                        self.stats[c].j_grip = jg;
-                        any_pass |= f <= 0.0;
-                    }
-                }
+                self.friction_phase(nc, &grip, early);
+                let any_pass = (0..nc).any(|c| self.valid[c] && self.stats[c].friction <= 0.0);
                 if early && !any_pass {
-                    for c in 0..nc {
-                        if self.valid[c] {
-                            let (f, jg) = self.evaluate_friction(c, &grip, false);
-                            self.stats[c].friction = f;
-                            self.stats[c].j_grip = jg;
-                        }
-                    }
+                    self.friction_phase(nc, &grip, false);
                 }
             }
             if *on {
@@ -799,6 +802,28 @@ impl Planner {
             ay: k.ay,
             kappa: k.kappa,
         }
+    }
+
+    /// Friction measures and grip costs of the candidates still valid (rayon-parallel with
+    /// `parallel`).
+    fn friction_phase(&mut self, nc: usize, grip: &GripSource<'_>, early_exit: bool) {
+        let mut stats = std::mem::take(&mut self.stats);
+        {
+            let this = &*self;
+            let f = |(c, st): (usize, &mut CandStat)| {
+                if this.valid[c] {
+                    let (fr, jg) = this.evaluate_friction(c, grip, early_exit);
+                    st.friction = fr;
+                    st.j_grip = jg;
+                }
+            };
+            if self.cfg.parallel {
+                stats[..nc].par_iter_mut().enumerate().for_each(f);
+            } else {
+                stats[..nc].iter_mut().enumerate().for_each(f);
+            }
+        }
+        self.stats = stats;
     }
 
     /// Lateral sample `j` of candidate (profile `i`, `poly`, `relative`): (n, ṅ, n̈).
@@ -1002,7 +1027,16 @@ fn fast_kinematics(sd: f64, sdd: f64, n: f64, nd: f64, ndd: f64, oz: f64, doz: f
 /// `x` wrapped to `[−L/2, L/2)`.
 #[inline]
 fn wrap_half(x: f64, length: f64) -> f64 {
-    (x + 0.5 * length).rem_euclid(length) - 0.5 * length
+    let h = 0.5 * length;
+    if x >= -h && x < h {
+        x
+    } else if x >= h && x < 3.0 * h {
+        x - length
+    } else if x < -h && x >= -3.0 * h {
+        x + length
+    } else {
+        (x + h).rem_euclid(length) - h
+    }
 }
 
 /// A small fixed-capacity stack buffer (no heap allocation per cycle for the end offsets).

@@ -42,7 +42,7 @@ impl Axis {
     }
 
     /// Cell index i (0 ≤ i ≤ len − 2) and weight w of `v` between x[i] and x[i+1].
-    #[inline]
+    #[inline(always)]
     fn locate(&self, v: f64, edge: Edge) -> (usize, f64) {
         let x = &self.x;
         let last = x.len() - 1;
@@ -156,7 +156,7 @@ impl GgLookup {
     }
 
     /// Diamond parameters at (V, g̃), bilinear in both.
-    #[inline]
+    #[inline(always)]
     pub fn diamond(&self, v: f64, g_tilde: f64) -> Limits {
         let (iv, wv) = self.v.locate(v, self.edge);
         let (ig, wg) = self.g.locate(g_tilde, self.edge);
