@@ -339,3 +339,65 @@ fn ex2_overtake_on_las_vegas_perfect_tracking() {
     assert!(t_pass < 12.0, "pass at {t_pass} s");
     assert!(min_d > 2.0, "closest approach {min_d} m");
 }
+
+/// The three prediction modes place the opponent where they say: a static car given as a
+/// constant-speed prediction, as a trajectory and as a zero-speed racing-line prediction give
+/// the same plan; a moving racing-line prediction changes it.
+#[test]
+fn prediction_modes_agree() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    let ego = on_line(&track, &p, 20.0);
+    let so = 80.0;
+    let r = p.racing_line().at(so);
+    let opp = |prediction| Opponent {
+        prediction,
+        length: CAR_L,
+        width: CAR_W,
+    };
+    let still = Trajectory {
+        points: (0..4)
+            .map(|k| griprace_agents::planner::TrajPoint {
+                t: k as f64,
+                s: so,
+                n: r.n,
+                ..Default::default()
+            })
+            .collect(),
+    };
+    let plans: Vec<Trajectory> = [
+        Prediction::ConstantSpeed {
+            s: so,
+            n: r.n,
+            v: 0.0,
+        },
+        Prediction::Given(still),
+        Prediction::Raceline {
+            s: so,
+            n_offset: 0.0,
+            speed_scale: 0.0,
+        },
+    ]
+    .into_iter()
+    .map(|pr| {
+        p.plan(&ego, &[opp(pr)], GripSource::Uniform(1.0))
+            .unwrap()
+            .clone()
+    })
+    .collect();
+    assert_eq!(plans[0], plans[1]);
+    assert_eq!(plans[0], plans[2]);
+    let moving = p
+        .plan(
+            &ego,
+            &[opp(Prediction::Raceline {
+                s: so,
+                n_offset: 0.0,
+                speed_scale: 0.9,
+            })],
+            GripSource::Uniform(1.0),
+        )
+        .unwrap()
+        .clone();
+    assert_ne!(moving, plans[0]);
+}
