@@ -5,6 +5,7 @@
 
 pub use griprace_env_core as core;
 
+pub mod agent;
 pub mod control;
 pub mod planner;
 pub mod raceline;

@@ -443,7 +443,12 @@ fn reference_lookup_and_edge_cases() {
     else {
         panic!("the single-track tracker commands actuators")
     };
-    assert!(steer.abs() <= 0.43 && (0.0..=1.0).contains(&throttle) && brake == 0.0);
+    // Valid actuators (the car starts at its placed speed, the plan's speed differs).
+    assert!(steer.abs() <= 0.43 && (0.0..=1.0).contains(&throttle) && (0.0..=1.0).contains(&brake));
+    assert!(
+        throttle == 0.0 || brake == 0.0,
+        "throttle {throttle} and brake {brake} together"
+    );
     pm.reset();
     st.reset();
     assert_eq!(pm.errors().n, 0.0);

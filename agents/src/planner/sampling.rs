@@ -61,7 +61,9 @@ pub struct PlannerConfig {
     pub k_s: f64,
     /// Lateral decay of the proximity cost [1/m²].
     pub k_n: f64,
-    /// Weight of the grip-overuse cost `Σ max(0, u − 1)² Δt` (u: θ-scaled utilisation).
+    /// Weight of the grip-overuse cost `Σ max(0, u − 1)² Δt` (u: the θ-scaled diamond norm
+    /// `((|ã_x|/θ|a_x,min|)^p + (|ã_y|/θ a_y,max)^p)^{1/p}`; the power-limited a_x,max is left
+    /// to the friction filter).
     pub w_grip: f64,
     /// Drop candidates that exceed the θ-scaled limits plus `gg_abs_margin` anywhere (the
     /// reference's friction check; soft: the least-violating one survives).
@@ -946,7 +948,11 @@ impl Planner {
                     // u ≤ 1: inside the limits, so inside them plus the margin too.
                     friction = friction.max(-m);
                 } else {
-                    over = (xp + yp).powf(1.0 / base.p).max(drive) - 1.0;
+                    // Grip overuse is the tyres' diamond only: a_x,max is power-limited at
+                    // speed, and asking for more power than there is uses no grip.
+                    if xp + yp > 1.0 {
+                        over = (xp + yp).powf(1.0 / base.p) - 1.0;
+                    }
                     // The reference's test with the absolute margin.
                     let ry_p = if y >= b { 1.0 } else { yp };
                     let avail = a * (1.0 - ry_p).max(1e-3).powf(1.0 / base.p);

@@ -289,6 +289,10 @@ impl World {
         )?;
         for (slot, p) in self.slots.iter_mut().zip(&placements) {
             start::apply(&mut slot.car, p, &self.track);
+            // The signals must describe the placed car before the first step.
+            if let Car::SingleTrack(c) = &mut slot.car {
+                c.refresh(&self.track, &self.truth, slot.belief.as_deref())?;
+            }
             slot.active = true;
             slot.was_sliding = false;
             slot.was_spun = false;
