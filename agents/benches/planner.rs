@@ -11,7 +11,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use griprace_agents::planner::{
-    EgoState, GripSource, Opponent, Planner, PlannerConfig, Prediction, RacingLine,
+    EgoState, GripSource, Opponent, Planner, PlannerConfig, Prediction, RacingLine, bench,
 };
 use griprace_agents::raceline::Raceline;
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
@@ -50,26 +50,18 @@ fn main() {
         length: 4.88,
         width: 1.93,
     }];
-    let rounds = 7;
-    let per = 60;
-    let (mut with, mut without) = (Vec::new(), Vec::new());
-    for _ in 0..rounds {
-        for (grip, out) in [
-            (GripSource::Map(&map), &mut with),
-            (GripSource::Uniform(1.0), &mut without),
-        ] {
-            let t0 = Instant::now();
-            for _ in 0..per {
-                black_box(p.plan(black_box(&ego), &opp, grip).unwrap());
-            }
-            out.push(t0.elapsed().as_secs_f64() * 1e3 / per as f64);
-        }
-    }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (a, b) = (median(&mut with), median(&mut without));
+    let b = bench::time_cycles(
+        &mut p,
+        &map,
+        &ego,
+        &opp,
+        7,
+        60,
+        cfg.candidates(),
+        cfg.num_samples,
+    )
+    .unwrap();
+    let (a, b) = (b.cycle_ms_with_gripmap, b.cycle_ms_without_gripmap);
     println!(
         "planner cycle ({} candidates × {} points, 1 opponent, one core): with GripMap {a:.3} ms, \
          without {b:.3} ms, overhead {:+.2} % (paper 0.77 %); vs the reference Python planner's \
@@ -105,7 +97,8 @@ fn main() {
             }
             v.push(t0.elapsed().as_secs_f64() * 1e3 / 20.0);
         }
-        ms[k] = median(&mut v);
+        v.sort_by(f64::total_cmp);
+        ms[k] = v[v.len() / 2];
     }
     println!(
         "larger sampling ({} candidates × {} points): one thread {:.3} ms, rayon ({threads} threads) {:.3} ms: {:.2}× faster",

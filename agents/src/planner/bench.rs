@@ -67,16 +67,34 @@ pub fn run(
         length: 4.88,
         width: 1.93,
     }];
+    time_cycles(
+        &mut p, &map, &ego, &opp, rounds, per_round, candidates, points,
+    )
+}
+
+/// Times `planner` from `ego` with `opponents`: `rounds` alternations of `per_round` cycles with
+/// the look-ups in `map` and with θ ≡ 1, medians.
+#[allow(clippy::too_many_arguments)]
+pub fn time_cycles(
+    p: &mut Planner,
+    map: &GripMap,
+    ego: &EgoState,
+    opp: &[Opponent],
+    rounds: usize,
+    per_round: usize,
+    candidates: usize,
+    points: usize,
+) -> Result<PlannerBench> {
     let (rounds, per) = (rounds.max(1), per_round.max(1));
     let (mut with, mut without) = (Vec::with_capacity(rounds), Vec::with_capacity(rounds));
     for _ in 0..rounds {
         for (grip, out) in [
-            (GripSource::Map(&map), &mut with),
+            (GripSource::Map(map), &mut with),
             (GripSource::Uniform(1.0), &mut without),
         ] {
             let t0 = Instant::now();
             for _ in 0..per {
-                black_box(p.plan(black_box(&ego), &opp, grip)?);
+                black_box(p.plan(black_box(ego), opp, grip)?);
             }
             out.push(t0.elapsed().as_secs_f64() * 1e3 / per as f64);
         }

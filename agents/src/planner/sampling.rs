@@ -908,6 +908,10 @@ impl Planner {
         let relative = c >= nl * nlat;
         let poly = self.lat_polys[c];
         let m = cfg.gg_abs_margin;
+        let theta_lo = match grip {
+            GripSource::Uniform(t) => *t,
+            GripSource::Map(g) => g.theta_bounds().0,
+        };
         let (mut friction, mut j_grip) = (f64::NEG_INFINITY, 0.0);
         for j in 0..nt {
             let tr = &self.samples[i * nt + j];
@@ -930,16 +934,23 @@ impl Planner {
                 )
             };
             let base = self.gg.diamond(f.v, g);
+            let (x, y) = (axt.abs(), ayt.abs());
+            let (l1, drive1) = (x / base.ax_min.abs() + y / base.ay_max, axt / base.ax_max);
+            // Inside the inscribed L1 diamond (p ≥ 1) of the limits scaled by the map's
+            // smallest θ and under its a_x,max: u ≤ 1 wherever the car is, no look-up needed.
+            if l1 <= theta_lo && drive1 <= theta_lo {
+                friction = friction.max(-m);
+                continue;
+            }
             let theta = Self::theta(grip, tr.s, n);
             let (a, b, cx) = (
                 theta * base.ax_min.abs(),
                 theta * base.ay_max,
                 theta * base.ax_max,
             );
-            let (x, y) = (axt.abs(), ayt.abs());
             let mut over = 0.0;
-            if x / a + y / b <= 1.0 && axt <= cx {
-                // Inside the inscribed L1 diamond (p ≥ 1) and under a_x,max: u ≤ 1, passes.
+            if l1 <= theta && drive1 <= theta {
+                // The same test at the local θ.
                 friction = friction.max(-m);
             } else {
                 let (xp, yp) = ((x / a).powf(base.p), (y / b).powf(base.p));

@@ -409,6 +409,7 @@ impl GripMap {
                 }
             }
         }
+        self.update_bounds();
         Ok(self)
     }
 }

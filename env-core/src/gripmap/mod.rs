@@ -189,6 +189,8 @@ pub struct GripMap {
     track_name: String,
     /// Derived from `grid` (kept for the hot look-up paths).
     ix: Indexer,
+    /// Smallest and largest θ of channel 0 (kept for bounds tests in planners).
+    bounds0: (f64, f64),
 }
 
 fn check_theta_value(v: f64, what: impl FnOnce() -> String) -> Result<()> {
@@ -250,13 +252,27 @@ impl GripMap {
                 format!("theta[channel {c} ({:?}), i {i}, j {j}]", channels[c])
             })?;
         }
-        Ok(GripMap {
+        let mut m = GripMap {
             grid,
             channels,
             theta,
             track_name: String::new(),
             ix: Indexer::new(&grid),
-        })
+            bounds0: (f64::NAN, f64::NAN),
+        };
+        m.update_bounds();
+        Ok(m)
+    }
+
+    /// Recomputes the cached bounds of channel 0 (after the values changed).
+    pub(crate) fn update_bounds(&mut self) {
+        self.bounds0 = self.min_max(0).unwrap_or((f64::NAN, f64::NAN));
+    }
+
+    /// Smallest and largest θ of channel 0, in O(1) (cached).
+    #[inline]
+    pub fn theta_bounds(&self) -> (f64, f64) {
+        self.bounds0
     }
 
     /// A single-channel map (`"theta"`) with the same value everywhere.
