@@ -25,6 +25,7 @@
 //! [`run_agents`] drive a world in which some cars have an agent and the others get their
 //! commands from a closure.
 
+use crate::planner::sampling::wrap_half;
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::GgLookup;
 use griprace_env_core::vehicle::CarSignals;
@@ -212,11 +213,6 @@ fn signals(world: &World, car: usize) -> CarSignals {
         sig.yaw_rate = p.yaw_rate;
     }
     sig
-}
-
-/// `x` wrapped to `[−L/2, L/2)`.
-fn wrap_half(x: f64, length: f64) -> f64 {
-    (x + 0.5 * length).rem_euclid(length) - 0.5 * length
 }
 
 /// The sampling planner and a tracking controller as one agent for one car of a [`World`]

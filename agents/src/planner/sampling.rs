@@ -1041,9 +1041,9 @@ fn fast_kinematics(sd: f64, sdd: f64, n: f64, nd: f64, ndd: f64, oz: f64, doz: f
     }
 }
 
-/// `x` wrapped to `[−L/2, L/2)`.
+/// `x` wrapped to `[−L/2, L/2)` (a signed arc-length difference across the seam).
 #[inline]
-fn wrap_half(x: f64, length: f64) -> f64 {
+pub(crate) fn wrap_half(x: f64, length: f64) -> f64 {
     let h = 0.5 * length;
     if x >= -h && x < h {
         x
