@@ -63,21 +63,8 @@ fn main() {
         }
         "yas" | "yas_map" => {
             let track = io::load(&data.join("racetrack_database/YasMarina.csv"), None).unwrap();
-            let grid = Grid::new(track.length(), 2000, 10, 10.0).unwrap();
-            let m = if case == "yas" {
-                GripMap::uniform(grid, 0.75).unwrap()
-            } else {
-                let rf = griprace_env_core::gripmap::RandomField {
-                    seed: 7,
-                    corr_length: 150.0,
-                    mean: 0.875,
-                    std: 0.1,
-                    min: 0.75,
-                    max: 1.0,
-                };
-                GripMap::random_field(grid, &rf).unwrap()
-            };
-            (track, Some(m))
+            let (uniform, map) = griprace_agents::raceline::yas_marina_maps(&track).unwrap();
+            (track, Some(if case == "yas" { uniform } else { map }))
         }
         f if f.ends_with(".csv") => {
             let track = io::load(std::path::Path::new(f), None).unwrap();

@@ -183,10 +183,13 @@ fn model_name(car: &Car) -> &'static str {
     }
 }
 
-/// The signals of car `car`. Before the world's first step after a reset they may still be
-/// those of an earlier state (the single-track car's are only computed by a step), so then the
-/// kinematic ones are taken from the car's pose and the accelerations are those of the pose's
-/// motion held parallel to the track (`a_x = 0`, `a_y = V Ω_z ṡ`).
+/// The signals of car `car`. Before the world's first step the car has not driven yet: its
+/// signals are those of an earlier state after `World::car_mut` placements, and after a reset
+/// they carry the accelerations of the idle command (coasting against drag). The first plan
+/// should start from the placed motion held steady, so then the kinematic signals are taken
+/// from the car's pose and the accelerations are those of that motion parallel to the track
+/// (`a_x = 0`, `a_y = V Ω_z ṡ`). Measured on ex2: starting from the coasting deceleration
+/// delays the Pacejka car's pass from 7.78 s to 8.62 s.
 fn signals(world: &World, car: usize) -> CarSignals {
     let c = world.car(car);
     let mut sig = *c.signals();

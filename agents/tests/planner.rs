@@ -15,14 +15,19 @@ use griprace_env_core::vehicle::VehicleParams;
 const CAR_W: f64 = 1.93;
 const CAR_L: f64 = 4.88;
 
-fn uniform_gg() -> GgLookup {
+/// Constant-friction tables (a_x −15…8, a_y 15 m/s², p = 1.6).
+fn uniform_tables() -> GgTables {
     let l = Limits {
         ax_min: -15.0,
         ax_max: 8.0,
         ay_max: 15.0,
         p: 1.6,
     };
-    GgLookup::new(&GgTables::uniform(15.0, l).unwrap(), 0.0, Edge::Clamp).unwrap()
+    GgTables::uniform(15.0, l).unwrap()
+}
+
+fn uniform_gg() -> GgLookup {
+    GgLookup::new(&uniform_tables(), 0.0, Edge::Clamp).unwrap()
 }
 
 /// The ring (stadium) with the speed profile of its centre line as the racing line.
@@ -33,21 +38,7 @@ fn ring_setup() -> (Track, Raceline) {
         v_max: Some(60.0),
         ..RacelineOptions::default()
     };
-    let gg = GgLookup::new(
-        &GgTables::uniform(
-            15.0,
-            Limits {
-                ax_min: -15.0,
-                ax_max: 8.0,
-                ay_max: 15.0,
-                p: 1.6,
-            },
-        )
-        .unwrap(),
-        0.1,
-        Edge::Clamp,
-    )
-    .unwrap();
+    let gg = GgLookup::new(&uniform_tables(), 0.1, Edge::Clamp).unwrap();
     let n0 = vec![0.0; (track.length() / 2.0).ceil() as usize];
     let line = speed_profile(&track, &gg, None, &VehicleParams::av21(), &n0, &opts).unwrap();
     (track, line)
