@@ -55,23 +55,45 @@ fn main() {
         &map,
         &ego,
         &opp,
-        7,
-        60,
+        41,
+        10,
         cfg.candidates(),
         cfg.num_samples,
     )
     .unwrap();
-    let (a, b) = (b.cycle_ms_with_gripmap, b.cycle_ms_without_gripmap);
+    let (a, b0) = (b.cycle_ms_with_gripmap, b.cycle_ms_without_gripmap);
     println!(
         "planner cycle ({} candidates × {} points, 1 opponent, one core): with GripMap {a:.3} ms, \
-         without {b:.3} ms, overhead {:+.2} % (paper 0.77 %); vs the reference Python planner's \
-         ≈ 117 ms: {:.0}× faster",
+         without {b0:.3} ms, overhead {:+.2} % (median of paired rounds; paper 0.77 %); vs the \
+         reference Python planner's ≈ 117 ms: {:.0}× faster",
         cfg.candidates(),
         cfg.num_samples,
-        100.0 * (a / b - 1.0),
+        100.0 * (b.overhead_ratio - 1.0),
         117.0 / a
     );
     println!("stats of the last cycle: {:?}", p.stats());
+    // The same map's grid holding θ ≡ 1: the look-up mechanics alone (the same samples reach
+    // the exact test as without the map); the rest of the overhead is the belief's lower θ
+    // putting more samples near the limits.
+    let flat = GripMap::uniform(*map.grid(), 1.0).unwrap();
+    let m = bench::time_cycles(
+        &mut p,
+        &flat,
+        &ego,
+        &opp,
+        41,
+        10,
+        cfg.candidates(),
+        cfg.num_samples,
+    )
+    .unwrap();
+    println!(
+        "look-up mechanics (a θ ≡ 1 map on the same grid vs θ ≡ 1 without a map): {:.3} ms vs \
+         {:.3} ms, {:+.2} %",
+        m.cycle_ms_with_gripmap,
+        m.cycle_ms_without_gripmap,
+        100.0 * (m.overhead_ratio - 1.0)
+    );
 
     // The rayon-parallel mode on a larger sampling (80 end speeds × 30 offsets × 2 sets).
     let big = PlannerConfig {

@@ -14,13 +14,14 @@ use crate::track::PyTrack;
 
 /// Times one cycle of the sampling planner (1200 candidates × 30 points, one opponent) on
 /// `track` with the belief GripMap look-ups and without them, interleaved: `rounds`
-/// alternations of `per_round` cycles, medians, on the calling thread. The racing line is the
+/// alternations of `per_round` cycles, medians (the overhead: the median ratio of paired
+/// rounds), on the calling thread. The racing line is the
 /// reference CSV `raceline` (on this track's grid) or, without it, the fixed-path speed profile
 /// along the centre line under the tables in `gg` (margin 0.1). Returns
 /// `cycle_ms_with_gripmap`, `cycle_ms_without_gripmap`, `overhead_ratio` (with/without),
 /// `candidates`, `points`, `cycles`.
 #[pyfunction]
-#[pyo3(signature = (track, gg, *, raceline = None, rounds = 5, per_round = 40))]
+#[pyo3(signature = (track, gg, *, raceline = None, rounds = 21, per_round = 10))]
 pub fn bench_planner<'py>(
     py: Python<'py>,
     track: &PyTrack,

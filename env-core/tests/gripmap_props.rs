@@ -58,6 +58,7 @@ proptest! {
         prop_assert_eq!(g.index(s, n), (i, j));
         prop_assert_eq!(gm.lookup(s, n), gm.theta()[i * g.n_lat() + j]);
         prop_assert_eq!(gm.lookup_channel(0, s, n), gm.lookup(s, n));
+        prop_assert_eq!(gm.theta()[gm.row_offset(s) + gm.column(n)], gm.theta()[i * g.n_lat() + j]);
     }
 
     #[test]
@@ -97,6 +98,8 @@ proptest! {
         prop_assert_eq!(g.index(s, -g.w_max), (i, 0));
         prop_assert_eq!(gm.lookup(s, 1e300), gm.theta()[i * n_lat + n_lat - 1]);
         prop_assert_eq!(gm.lookup(s, f64::NEG_INFINITY), gm.theta()[i * n_lat]);
+        prop_assert_eq!(gm.theta()[gm.row_offset(s) + gm.column(1e300)], gm.theta()[i * n_lat + n_lat - 1]);
+        prop_assert_eq!(gm.theta()[gm.row_offset(s) + gm.column(f64::NEG_INFINITY)], gm.theta()[i * n_lat]);
     }
 
     #[test]

@@ -19,7 +19,8 @@ pub struct PlannerBench {
     pub cycle_ms_with_gripmap: f64,
     /// Median time of one cycle with θ ≡ 1 (no look-ups) [ms].
     pub cycle_ms_without_gripmap: f64,
-    /// `cycle_ms_with_gripmap / cycle_ms_without_gripmap`.
+    /// Median over the rounds of (time with the look-ups / time without), each round's two
+    /// variants run back to back.
     pub overhead_ratio: f64,
     /// Candidates per cycle.
     pub candidates: usize,
@@ -99,15 +100,18 @@ pub fn time_cycles(
             out.push(t0.elapsed().as_secs_f64() * 1e3 / per as f64);
         }
     }
+    // The machine's speed drifts between rounds (a shared host): the overhead is the median
+    // of the ratios of paired rounds, each pair run back to back.
+    let mut ratios: Vec<f64> = with.iter().zip(&without).map(|(a, b)| a / b).collect();
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let (a, b) = (median(&mut with), median(&mut without));
+    let (a, b, r) = (median(&mut with), median(&mut without), median(&mut ratios));
     Ok(PlannerBench {
         cycle_ms_with_gripmap: a,
         cycle_ms_without_gripmap: b,
-        overhead_ratio: a / b,
+        overhead_ratio: r,
         candidates,
         points,
         cycles: rounds * per,

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
-use griprace_env_core::gg::{GgLookup, apparent_accelerations, utilisation_diamond};
+use griprace_env_core::gg::{GgLookup, Limits, apparent_accelerations, utilisation_diamond};
 use griprace_env_core::gripmap::GripMap;
 use griprace_env_core::track::{Track, TrackSample};
 use griprace_env_core::vehicle::G;
@@ -296,12 +296,16 @@ struct CandStat {
     j_n: f64,
     j_p: f64,
     j_grip: f64,
+    /// Whether `friction` and `j_grip` cover the whole candidate (the fused pass stops
+    /// evaluating friction once a candidate fails the curvature or band check).
+    friction_done: bool,
 }
 
 /// A feasibility check: (enabled, violation measure of a candidate, largest valid measure).
 type Check = (bool, fn(&CandStat) -> f64, f64);
 
-/// One longitudinal profile's per-time data.
+/// One longitudinal profile's per-time data: everything the candidates sharing the profile
+/// need at that time, in one place (the track's geometry there included).
 #[derive(Debug, Clone, Copy, Default)]
 struct LongPoint {
     s: f64,
@@ -311,8 +315,23 @@ struct LongPoint {
     n_dot_rl: f64,
     n_ddot_rl: f64,
     v_rl: f64,
-    /// sin μ, cos μ, sin φ, cos φ of the track there (the apparent accelerations).
-    trig: [f64; 4],
+    /// `1 / max(v_rl, 1)`.
+    inv_v_rl: f64,
+    /// The wrapped arc length (look-ups, opponent distances).
+    s_wrapped: f64,
+    omega_z: f64,
+    domega_z: f64,
+    /// `Ω_x ṡ`, `Ω'_x ṡ² + Ω_x s̈`, `Ω_y ṡ²` (the apparent vertical acceleration).
+    ox_sd: f64,
+    ox_n: f64,
+    oy_sd2: f64,
+    /// Band edges for the car's centre: `w_right + half width`, `w_left − half width`.
+    band_lo: f64,
+    band_hi: f64,
+    /// Gravity's components: `−g sin μ`, `g cos μ sin φ`, `g sin μ`, `g cos μ cos φ`.
+    grav: [f64; 4],
+    /// Offset of the belief map's row at `s_wrapped` (0 for a uniform θ).
+    row: usize,
 }
 
 /// The sampling planner for one car on one track and racing line.
@@ -332,6 +351,7 @@ pub struct Planner {
     long_polys: Vec<(Quartic, bool)>,
     lat_polys: Vec<Quintic>,
     stats: Vec<CandStat>,
+    block: Vec<CandStat>,
     valid: Vec<bool>,
     preds: Vec<(f64, f64, f64, f64)>,
     out: Trajectory,
@@ -401,6 +421,7 @@ impl Planner {
             long_polys: Vec::new(),
             lat_polys: Vec::new(),
             stats: Vec::new(),
+            block: Vec::new(),
             valid: Vec::new(),
             preds: Vec::new(),
             out: Trajectory::default(),
@@ -422,6 +443,7 @@ impl Planner {
         self.lat_polys
             .resize(c.candidates(), Quintic { c: [0.0; 6] });
         self.stats.resize(c.candidates(), CandStat::default());
+        self.block.resize(c.candidates(), CandStat::default());
         self.valid.resize(c.candidates(), false);
         self.preds.reserve(nt * 8);
         self.out.points.reserve(nt);
@@ -524,6 +546,7 @@ impl Planner {
             cfg.relative_generation && ((sd_rl0 - sd0) / sd_rl0).abs() < cfg.relative_threshold;
 
         // Step 2: longitudinal profiles.
+        let half_w = 0.5 * self.car_width + cfg.safety_distance;
         let sd_max = (cfg.v_end_factor * sd0.max(sd_rl_t)).min(cfg.v_max);
         let sd_min = cfg.s_dot_min.min(sd_max);
         for i in 0..nl {
@@ -558,7 +581,7 @@ impl Planner {
                 let sw = self.track.wrap_s(s);
                 let tr = self.track.sample(sw);
                 let rl = self.line.at(sw);
-                self.samples[i * nt + j] = tr;
+                let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
                 self.long[i * nt + j] = LongPoint {
                     s,
                     s_dot: sd,
@@ -567,11 +590,22 @@ impl Planner {
                     n_dot_rl: rl.dn * sd,
                     n_ddot_rl: rl.ddn * sd * sd + rl.dn * sdd,
                     v_rl: rl.v,
-                    trig: {
-                        let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
-                        [sm, cm, sp, cp]
+                    inv_v_rl: 1.0 / rl.v.max(1.0),
+                    s_wrapped: tr.s,
+                    omega_z: tr.omega_z,
+                    domega_z: tr.domega_z,
+                    ox_sd: tr.omega_x * sd,
+                    ox_n: tr.domega_x * sd * sd + tr.omega_x * sdd,
+                    oy_sd2: tr.omega_y * sd * sd,
+                    band_lo: tr.w_right + half_w,
+                    band_hi: tr.w_left - half_w,
+                    grav: [-G * sm, G * cm * sp, G * sm, G * cm * cp],
+                    row: match grip {
+                        GripSource::Map(g) => g.row_offset(sw),
+                        GripSource::Uniform(_) => 0,
                     },
                 };
+                self.samples[i * nt + j] = tr;
             }
         }
 
@@ -603,7 +637,6 @@ impl Planner {
         }
 
         // Step 3–6 per candidate.
-        let half_w = 0.5 * self.car_width + cfg.safety_distance;
         let n_sets = if cfg.relative_generation { 2 } else { 1 };
         let mut n_end = vec_stack::<64>(nlat);
         for i in 0..nl {
@@ -667,20 +700,37 @@ impl Planner {
                 }
             }
         }
+        // Step 4–5 in one pass per longitudinal profile (its candidates share the profile's
+        // data): kinematics once per point, geometry and costs for every candidate, friction
+        // and the grip cost while the candidate still passes the curvature and band checks.
         let nc = cfg.candidates();
-        let mut stats = std::mem::take(&mut self.stats);
+        let per = n_sets * nlat;
+        let early = cfg.friction_filter;
+        let mut block = std::mem::take(&mut self.block);
         {
-            let geometry = |(c, st): (usize, &mut CandStat)| {
-                let (i, relative) = ((c / nlat) % nl, c >= nl * nlat);
-                *st = self.evaluate_geometry(i, &self.lat_polys[c], relative, half_w, length);
+            let this = &*self;
+            let profile = |(i, out): (usize, &mut [CandStat])| {
+                this.evaluate_profile(i, &grip, length, early, out);
             };
             if cfg.parallel {
-                stats[..nc].par_iter_mut().enumerate().for_each(geometry);
+                block[..nl * per]
+                    .par_chunks_mut(per)
+                    .enumerate()
+                    .for_each(profile);
             } else {
-                stats[..nc].iter_mut().enumerate().for_each(geometry);
+                block[..nl * per]
+                    .chunks_mut(per)
+                    .enumerate()
+                    .for_each(profile);
             }
         }
-        self.stats = stats;
+        for i in 0..nl {
+            for set in 0..n_sets {
+                let (from, to) = ((i * n_sets + set) * nlat, (set * nl + i) * nlat);
+                self.stats[to..to + nlat].copy_from_slice(&block[from..from + nlat]);
+            }
+        }
+        self.block = block;
 
         // Step 5: the checks, each soft; then Step 6: the cheapest valid candidate.
         self.valid[..nc].fill(true);
@@ -702,14 +752,14 @@ impl Planner {
         ];
         for (q, (on, measure, limit)) in checks.iter().enumerate() {
             if q == 2 {
-                // Friction and grip cost, only for the candidates still valid; a candidate
+                // Friction and grip cost of the candidates still valid that the fused pass left
+                // unfinished (they had failed a check the fallback then waived); a candidate
                 // that fails the filter stops at its first failing point (its measure is then
                 // a lower bound, made exact below if every candidate fails).
-                let early = cfg.friction_filter;
-                self.friction_phase(nc, &grip, early);
+                self.friction_phase(nc, &grip, early, true);
                 let any_pass = (0..nc).any(|c| self.valid[c] && self.stats[c].friction <= 0.0);
                 if early && !any_pass {
-                    self.friction_phase(nc, &grip, false);
+                    self.friction_phase(nc, &grip, false, false);
                 }
             }
             if *on {
@@ -806,17 +856,24 @@ impl Planner {
         }
     }
 
-    /// Friction measures and grip costs of the candidates still valid (rayon-parallel with
-    /// `parallel`).
-    fn friction_phase(&mut self, nc: usize, grip: &GripSource<'_>, early_exit: bool) {
+    /// Friction measures and grip costs of the candidates still valid (with `only_missing`:
+    /// those the fused pass did not finish), rayon-parallel with `parallel`.
+    fn friction_phase(
+        &mut self,
+        nc: usize,
+        grip: &GripSource<'_>,
+        early_exit: bool,
+        only_missing: bool,
+    ) {
         let mut stats = std::mem::take(&mut self.stats);
         {
             let this = &*self;
             let f = |(c, st): (usize, &mut CandStat)| {
-                if this.valid[c] {
+                if this.valid[c] && !(only_missing && st.friction_done) {
                     let (fr, jg) = this.evaluate_friction(c, grip, early_exit);
                     st.friction = fr;
                     st.j_grip = jg;
+                    st.friction_done = true;
                 }
             };
             if self.cfg.parallel {
@@ -828,155 +885,312 @@ impl Planner {
         self.stats = stats;
     }
 
-    /// Lateral sample `j` of candidate (profile `i`, `poly`, `relative`): (n, ṅ, n̈).
-    #[inline(always)]
-    fn lateral(&self, i: usize, j: usize, poly: &Quintic, relative: bool) -> (f64, f64, f64) {
-        let lp = &self.long[i * self.cfg.num_samples + j];
-        let [mut n, mut nd, mut ndd, _] = poly.eval(self.times[j]);
-        if relative {
-            n += lp.n_rl;
-            nd += lp.n_dot_rl;
-            ndd += lp.n_ddot_rl;
+    /// θ below which no point of the map goes (the look-up shortcut's bound).
+    #[inline]
+    fn theta_floor(grip: &GripSource<'_>) -> f64 {
+        match grip {
+            GripSource::Uniform(t) => *t,
+            GripSource::Map(g) => g.theta_bounds().0,
         }
-        (n, nd, ndd)
     }
 
-    /// Geometry and the cheap costs of one candidate: curvature, track band, speed and lateral
-    /// deviation, opponent proximity and collisions (friction and grip: [`Self::evaluate_friction`]).
-    fn evaluate_geometry(
+    /// Time step after sample `j` (`j + 1 < num_samples`).
+    #[inline(always)]
+    fn dt(&self, j: usize) -> f64 {
+        self.times[j + 1] - self.times[j]
+    }
+
+    /// The fused pass over the candidates of longitudinal profile `i` (`out`: theirs, set-major,
+    /// then by end offset), [`LANES`] candidates at a time, time step by time step: curvature,
+    /// track band, speed and lateral deviation, opponent proximity and collisions at every
+    /// point, and the friction measure and grip cost ([`Self::friction_point`]) as long as the
+    /// candidate passes the curvature and band checks (and, with `early_exit`, the filter).
+    ///
+    /// The candidates of one profile share its arc length, speed and the track there, so the
+    /// per-lane work is a few branch-free lines the compiler vectorises; the friction test
+    /// gathers the lanes outside the map-wide L1 shortcut first and looks θ up for those only.
+    ///
+    /// Compiled for the widest vector unit the CPU has (AVX-512, AVX2, else the baseline); every
+    /// path performs the same IEEE operations, so the results are bit-identical.
+    fn evaluate_profile(
         &self,
         i: usize,
-        poly: &Quintic,
-        relative: bool,
-        half_w: f64,
+        grip: &GripSource<'_>,
         length: f64,
-    ) -> CandStat {
+        early_exit: bool,
+        out: &mut [CandStat],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx2")
+            {
+                // SAFETY: the CPU supports every feature the function is compiled for.
+                return unsafe { self.evaluate_profile_avx512(i, grip, length, early_exit, out) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked above).
+                return unsafe { self.evaluate_profile_avx2(i, grip, length, early_exit, out) };
+            }
+        }
+        self.evaluate_profile_kernel(i, grip, length, early_exit, out)
+    }
+
+    /// [`Self::evaluate_profile`] compiled for AVX-512.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
+    fn evaluate_profile_avx512(
+        &self,
+        i: usize,
+        grip: &GripSource<'_>,
+        length: f64,
+        early_exit: bool,
+        out: &mut [CandStat],
+    ) {
+        self.evaluate_profile_kernel(i, grip, length, early_exit, out)
+    }
+
+    /// [`Self::evaluate_profile`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn evaluate_profile_avx2(
+        &self,
+        i: usize,
+        grip: &GripSource<'_>,
+        length: f64,
+        early_exit: bool,
+        out: &mut [CandStat],
+    ) {
+        self.evaluate_profile_kernel(i, grip, length, early_exit, out)
+    }
+
+    /// The body of [`Self::evaluate_profile`].
+    #[inline(always)]
+    fn evaluate_profile_kernel(
+        &self,
+        i: usize,
+        grip: &GripSource<'_>,
+        length: f64,
+        early_exit: bool,
+        out: &mut [CandStat],
+    ) {
         let cfg = &self.cfg;
-        let nt = cfg.num_samples;
-        let mut st = CandStat {
-            kappa: 0.0,
-            band: f64::NEG_INFINITY,
-            friction: f64::INFINITY,
-            ..CandStat::default()
-        };
+        let (nt, nl, nlat) = (cfg.num_samples, cfg.v_samples, cfg.n_samples);
         let n_opp = self.preds.len() / nt.max(1);
         let reach_s = 0.5 * self.car_length + cfg.collision_margin;
         let reach_n = 0.5 * self.car_width + cfg.collision_margin;
-        for j in 0..nt {
-            let tr = &self.samples[i * nt + j];
-            let lp = &self.long[i * nt + j];
-            let (n, nd, ndd) = self.lateral(i, j, poly, relative);
-            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, tr.omega_z, tr.domega_z);
-            st.kappa = st.kappa.max((f.ay / f.v2).abs());
-            let band = (tr.w_right + half_w - n).max(n - (tr.w_left - half_w));
-            st.band = st.band.max(band);
-            if j + 1 < nt {
-                let dt = self.times[j + 1] - self.times[j];
-                let dv = (f.v - lp.v_rl) / lp.v_rl.max(1.0);
-                st.j_v += cfg.w_v * dv * dv * dt;
-                let dn = lp.n_rl - n;
-                st.j_n += cfg.w_n * dn * dn * dt;
+        let theta_lo = Self::theta_floor(grip);
+        let long = &self.long[i * nt..(i + 1) * nt];
+        let mut lanes = Lanes::default();
+        for (chunk, out) in out.chunks_mut(LANES).enumerate() {
+            let w = out.len();
+            let lanes = &mut lanes;
+            for (l, st) in out.iter_mut().enumerate() {
+                let m = chunk * LANES + l;
+                let (set, k) = (m / nlat, m % nlat);
+                let c = self.lat_polys[(set * nl + i) * nlat + k].c;
+                for (q, &cq) in c.iter().enumerate() {
+                    lanes.c[q][l] = cq;
+                }
+                lanes.rel[l] = if set == 1 { 1.0 } else { 0.0 };
+                (lanes.kappa[l], lanes.band[l], lanes.jv[l], lanes.jn[l]) =
+                    (0.0, f64::NEG_INFINITY, 0.0, 0.0);
+                *st = CandStat {
+                    friction: f64::NEG_INFINITY,
+                    ..CandStat::default()
+                };
+            }
+            // Friction per lane: 0 still evaluated, 1 finished (failed the filter), 2 left
+            // for later (failed the curvature or band check first).
+            let mut state = [0u8; LANES];
+            // The friction test's lanes outside the shortcut: (lane, ã_x, ã_y, limits), θ.
+            let mut need = [(0u8, 0.0f64, 0.0f64, NO_LIMITS); LANES];
+            let mut thetas = [0.0f64; LANES];
+            for (j, lp) in long.iter().enumerate() {
+                let last = j + 1 == nt;
+                // Δt = 0 at the last point: its speed and lateral terms add +0.
+                let dt = if last { 0.0 } else { self.dt(j) };
+                lanes.step(w, lp, self.times[j], cfg.w_v * dt, cfg.w_n * dt);
                 for o in 0..n_opp {
-                    let (so, no, _, _) = self.preds[o * nt + j];
-                    let ds = wrap_half(tr.s - so, length);
-                    let dn = n - no;
-                    let arg = -cfg.k_s * ds * ds - cfg.k_n * dn * dn;
-                    if arg > -60.0 {
-                        st.j_p += cfg.w_p * arg.exp() * dt;
+                    let (so, no, hl, hw) = self.preds[o * nt + j];
+                    let ds = wrap_half(lp.s_wrapped - so, length);
+                    let arg_s = -cfg.k_s * ds * ds;
+                    if !last && arg_s > -60.0 {
+                        for (st, &n) in out.iter_mut().zip(&lanes.n[..w]) {
+                            let dn = n - no;
+                            let arg = arg_s - cfg.k_n * dn * dn;
+                            if arg > -60.0 {
+                                st.j_p += cfg.w_p * arg.exp() * dt;
+                            }
+                        }
+                    }
+                    if ds.abs() < hl + reach_s {
+                        for (st, &n) in out.iter_mut().zip(&lanes.n[..w]) {
+                            st.collisions += u32::from((n - no).abs() < hw + reach_n);
+                        }
+                    }
+                }
+                // Friction: the lanes still evaluated, the shortcut first, then the look-ups.
+                let mut n_need = 0;
+                for l in 0..w {
+                    if state[l] != 0 {
+                        continue;
+                    }
+                    if lanes.kappa[l] > cfg.kappa_max || lanes.band[l] > 0.0 {
+                        state[l] = 2;
+                        continue;
+                    }
+                    let st = &mut out[l];
+                    let (n, nd, f) = (lanes.n[l], lanes.nd[l], lanes.fast(l));
+                    let (axt, ayt, g) = self.apparent(lp, &f, n, nd);
+                    let base = self.gg.diamond(f.v, g);
+                    let inside = inside_l1(&base, axt, ayt, theta_lo);
+                    need[n_need] = (l as u8, axt, ayt, base);
+                    n_need += usize::from(!inside);
+                    let fr = st.friction.max(-cfg.gg_abs_margin);
+                    st.friction = if inside { fr } else { st.friction };
+                }
+                // The look-ups and the same test at the local θ (branch-free again), then the
+                // full test for the lanes left.
+                let mut n_left = 0;
+                for k in 0..n_need {
+                    let (l, axt, ayt, base) = need[k];
+                    let theta = match grip {
+                        GripSource::Uniform(t) => *t,
+                        GripSource::Map(g) => g.theta()[lp.row + g.column(lanes.n[usize::from(l)])],
+                    };
+                    let inside = inside_l1(&base, axt, ayt, theta);
+                    let st = &mut out[usize::from(l)];
+                    let fr = st.friction.max(-cfg.gg_abs_margin);
+                    st.friction = if inside { fr } else { st.friction };
+                    need[n_left] = need[k];
+                    thetas[n_left] = theta;
+                    n_left += usize::from(!inside);
+                }
+                for (&(l, axt, ayt, base), &theta) in need[..n_left].iter().zip(&thetas) {
+                    let l = usize::from(l);
+                    let (e, over) = self.friction_test(&base, axt, ayt, theta);
+                    let st = &mut out[l];
+                    st.friction = st.friction.max(e);
+                    if early_exit && e > 0.0 {
+                        st.j_grip = f64::INFINITY;
+                        state[l] = 1;
+                    } else if !last {
+                        st.j_grip += cfg.w_grip * over * over * dt;
                     }
                 }
             }
-            for o in 0..n_opp {
-                let (so, no, hl, hw) = self.preds[o * nt + j];
-                let ds = wrap_half(tr.s - so, length);
-                if ds.abs() < hl + reach_s && (n - no).abs() < hw + reach_n {
-                    st.collisions += 1;
+            for (l, (st, &s)) in out.iter_mut().zip(&state).enumerate() {
+                (st.kappa, st.band, st.j_v, st.j_n) =
+                    (lanes.kappa[l], lanes.band[l], lanes.jv[l], lanes.jn[l]);
+                st.friction_done = s != 2;
+                if !st.friction_done {
+                    st.friction = f64::INFINITY;
                 }
             }
         }
-        st
     }
 
-    /// The friction filter's measure (largest excess over the θ-scaled limits plus the
-    /// absolute margin, ≤ 0: passes) and the grip-overuse cost of candidate `c`; with
-    /// `early_exit` it stops at the first failing point. The hot loop: no trigonometry, and
-    /// the diamond's powers only outside the inscribed L1 diamond.
+    /// Apparent accelerations `(ã_x, ã_y, g̃)` of a point (env-core's `apparent_accelerations`,
+    /// with sin/cos of χ from the kinematics and the track's terms precomputed per profile
+    /// point; `friction_2d`: `(a_x, a_y, g)`).
+    #[inline(always)]
+    fn apparent(&self, lp: &LongPoint, f: &Fast, n: f64, nd: f64) -> (f64, f64, f64) {
+        if self.cfg.friction_2d {
+            (f.ax, f.ay, G)
+        } else {
+            let [g0, g1, g2, g3] = lp.grav;
+            (
+                f.ax + g0 * f.cc + g1 * f.sc,
+                f.ay + g2 * f.sc + g1 * f.cc,
+                (2.0 * nd * lp.ox_sd + n * lp.ox_n - f.q * lp.oy_sd2 + g3).max(0.0),
+            )
+        }
+    }
+
+    /// One point's friction test under the θ-scaled limits: `(measure, overuse)`, the measure
+    /// `−gg_abs_margin` inside the limits, else the largest excess over them plus the margin
+    /// (the reference's test; > 0 fails the filter), the overuse `max(0, u − 1)` of the tyre
+    /// diamond. No trigonometry, and no look-up or power inside the inscribed L1 diamond at the
+    /// map's smallest θ.
+    #[inline(always)]
+    fn friction_point(
+        &self,
+        lp: &LongPoint,
+        f: &Fast,
+        n: f64,
+        nd: f64,
+        grip: &GripSource<'_>,
+        theta_lo: f64,
+    ) -> (f64, f64) {
+        let (axt, ayt, g) = self.apparent(lp, f, n, nd);
+        let base = self.gg.diamond(f.v, g);
+        if inside_l1(&base, axt, ayt, theta_lo) {
+            return (-self.cfg.gg_abs_margin, 0.0);
+        }
+        let theta = match grip {
+            GripSource::Uniform(t) => *t,
+            GripSource::Map(g) => g.theta()[lp.row + g.column(n)],
+        };
+        self.friction_test(&base, axt, ayt, theta)
+    }
+
+    /// [`Self::friction_point`] after the shortcut, at the local θ.
+    #[inline(always)]
+    fn friction_test(&self, base: &Limits, axt: f64, ayt: f64, theta: f64) -> (f64, f64) {
+        let m = self.cfg.gg_abs_margin;
+        // The shortcut's test at the local θ.
+        if inside_l1(base, axt, ayt, theta) {
+            return (-m, 0.0);
+        }
+        let (x, y) = (axt.abs(), ayt.abs());
+        let (a, b, cx) = (
+            theta * base.ax_min.abs(),
+            theta * base.ay_max,
+            theta * base.ax_max,
+        );
+        let (xp, yp) = ((x / a).powf(base.p), (y / b).powf(base.p));
+        let drive = if axt > 0.0 { axt / cx } else { 0.0 };
+        if xp + yp <= 1.0 && drive <= 1.0 {
+            // u ≤ 1: inside the limits, so inside them plus the margin too.
+            return (-m, 0.0);
+        }
+        // Grip overuse is the tyres' diamond only: a_x,max is power-limited at speed, and
+        // asking for more power than there is uses no grip.
+        let over = if xp + yp > 1.0 {
+            (xp + yp).powf(1.0 / base.p) - 1.0
+        } else {
+            0.0
+        };
+        // The reference's test with the absolute margin.
+        let ry_p = if y >= b { 1.0 } else { yp };
+        let avail = a * (1.0 - ry_p).max(1e-3).powf(1.0 / base.p);
+        ((y - b - m).max(x - avail - m).max(axt - cx - m), over)
+    }
+
+    /// The friction measure and grip cost of candidate `c` alone (what the fused pass computes,
+    /// for the candidates it left unfinished); with `early_exit` it stops at the first failing
+    /// point.
     fn evaluate_friction(&self, c: usize, grip: &GripSource<'_>, early_exit: bool) -> (f64, f64) {
         let cfg = &self.cfg;
         let (nt, nl, nlat) = (cfg.num_samples, cfg.v_samples, cfg.n_samples);
         let i = (c / nlat) % nl;
         let relative = c >= nl * nlat;
         let poly = self.lat_polys[c];
-        let m = cfg.gg_abs_margin;
-        let theta_lo = match grip {
-            GripSource::Uniform(t) => *t,
-            GripSource::Map(g) => g.theta_bounds().0,
-        };
+        let theta_lo = Self::theta_floor(grip);
         let (mut friction, mut j_grip) = (f64::NEG_INFINITY, 0.0);
-        for j in 0..nt {
-            let tr = &self.samples[i * nt + j];
-            let lp = &self.long[i * nt + j];
-            let (n, nd, ndd) = self.lateral(i, j, &poly, relative);
-            let (sd, sdd) = (lp.s_dot, lp.s_ddot);
-            let f = fast_kinematics(sd, sdd, n, nd, ndd, tr.omega_z, tr.domega_z);
-            // Apparent accelerations (env-core's `apparent_accelerations`, with sin/cos of χ
-            // from the kinematics and the track's trigonometry precomputed).
-            let (axt, ayt, g) = if cfg.friction_2d {
-                (f.ax, f.ay, G)
-            } else {
-                let [sm, cm, sp, cp] = lp.trig;
-                let w_dot = nd * tr.omega_x * sd + n * tr.domega_x * sd * sd + n * tr.omega_x * sdd;
-                let v_omega = f.v * sd * (-tr.omega_x * f.sc + tr.omega_y * f.cc);
-                (
-                    f.ax + G * (-sm * f.cc + cm * sp * f.sc),
-                    f.ay + G * (sm * f.sc + cm * sp * f.cc),
-                    (w_dot - v_omega + G * cm * cp).max(0.0),
-                )
-            };
-            let base = self.gg.diamond(f.v, g);
-            let (x, y) = (axt.abs(), ayt.abs());
-            let (l1, drive1) = (x / base.ax_min.abs() + y / base.ay_max, axt / base.ax_max);
-            // Inside the inscribed L1 diamond (p ≥ 1) of the limits scaled by the map's
-            // smallest θ and under its a_x,max: u ≤ 1 wherever the car is, no look-up needed.
-            if l1 <= theta_lo && drive1 <= theta_lo {
-                friction = friction.max(-m);
-                continue;
-            }
-            let theta = Self::theta(grip, tr.s, n);
-            let (a, b, cx) = (
-                theta * base.ax_min.abs(),
-                theta * base.ay_max,
-                theta * base.ax_max,
-            );
-            let mut over = 0.0;
-            if l1 <= theta && drive1 <= theta {
-                // The same test at the local θ.
-                friction = friction.max(-m);
-            } else {
-                let (xp, yp) = ((x / a).powf(base.p), (y / b).powf(base.p));
-                let drive = if axt > 0.0 { axt / cx } else { 0.0 };
-                if xp + yp <= 1.0 && drive <= 1.0 {
-                    // u ≤ 1: inside the limits, so inside them plus the margin too.
-                    friction = friction.max(-m);
-                } else {
-                    // Grip overuse is the tyres' diamond only: a_x,max is power-limited at
-                    // speed, and asking for more power than there is uses no grip.
-                    if xp + yp > 1.0 {
-                        over = (xp + yp).powf(1.0 / base.p) - 1.0;
-                    }
-                    // The reference's test with the absolute margin.
-                    let ry_p = if y >= b { 1.0 } else { yp };
-                    let avail = a * (1.0 - ry_p).max(1e-3).powf(1.0 / base.p);
-                    let excess = (y - b - m).max(x - avail - m).max(axt - cx - m);
-                    friction = friction.max(excess);
-                    if early_exit && excess > 0.0 {
-                        return (friction, f64::INFINITY);
-                    }
-                }
+        for (j, lp) in self.long[i * nt..(i + 1) * nt].iter().enumerate() {
+            let (n, nd, ndd) = lateral_at(lp, &poly, self.times[j], relative);
+            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
+            let (e, over) = self.friction_point(lp, &f, n, nd, grip, theta_lo);
+            friction = friction.max(e);
+            if early_exit && e > 0.0 {
+                return (friction, f64::INFINITY);
             }
             if j + 1 < nt {
-                let dt = self.times[j + 1] - self.times[j];
-                j_grip += cfg.w_grip * over * over * dt;
+                j_grip += cfg.w_grip * over * over * self.dt(j);
             }
         }
         (friction, j_grip)
@@ -1008,10 +1222,144 @@ impl Planner {
     }
 }
 
+/// A placeholder diamond (never evaluated).
+const NO_LIMITS: Limits = Limits {
+    ax_min: -1.0,
+    ax_max: 1.0,
+    ay_max: 1.0,
+    p: 1.0,
+};
+
+/// Candidates evaluated together by [`Planner::evaluate_profile`].
+const LANES: usize = 32;
+
+/// One chunk of candidates of a profile, lane by lane (structure of arrays, so that the
+/// compiler vectorises [`Lanes::step`]): lateral coefficients, set (1: raceline-relative), the
+/// running curvature, band and cost sums, and the current point's (n, ṅ) and kinematics.
+struct Lanes {
+    c: [[f64; LANES]; 6],
+    rel: [f64; LANES],
+    kappa: [f64; LANES],
+    band: [f64; LANES],
+    jv: [f64; LANES],
+    jn: [f64; LANES],
+    n: [f64; LANES],
+    nd: [f64; LANES],
+    q: [f64; LANES],
+    v2: [f64; LANES],
+    v: [f64; LANES],
+    cc: [f64; LANES],
+    sc: [f64; LANES],
+    ax: [f64; LANES],
+    ay: [f64; LANES],
+}
+
+impl Default for Lanes {
+    fn default() -> Self {
+        let z = [0.0; LANES];
+        Lanes {
+            c: [z; 6],
+            rel: z,
+            kappa: z,
+            band: z,
+            jv: z,
+            jn: z,
+            n: z,
+            nd: z,
+            q: z,
+            v2: z,
+            v: z,
+            cc: z,
+            sc: z,
+            ax: z,
+            ay: z,
+        }
+    }
+}
+
+impl Lanes {
+    /// The first `w` lanes at the profile point `lp` (time `t`): lateral state, kinematics,
+    /// curvature and band maxima, speed and lateral costs (weights `wv_dt`, `wn_dt` include
+    /// Δt). The same arithmetic as [`lateral_at`] and [`fast_kinematics`].
+    #[inline(always)]
+    fn step(&mut self, w: usize, lp: &LongPoint, t: f64, wv_dt: f64, wn_dt: f64) {
+        let w = w.min(LANES);
+        for l in 0..w {
+            let c = [
+                self.c[0][l],
+                self.c[1][l],
+                self.c[2][l],
+                self.c[3][l],
+                self.c[4][l],
+                self.c[5][l],
+            ];
+            let (n, nd, ndd) = lateral_coef(lp, &c, t, self.rel[l]);
+            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
+            self.kappa[l] = self.kappa[l].max((f.ay / f.v2).abs());
+            self.band[l] = self.band[l].max((lp.band_lo - n).max(n - lp.band_hi));
+            let dv = (f.v - lp.v_rl) * lp.inv_v_rl;
+            self.jv[l] += wv_dt * dv * dv;
+            let dn = lp.n_rl - n;
+            self.jn[l] += wn_dt * dn * dn;
+            (self.n[l], self.nd[l], self.q[l], self.v2[l], self.v[l]) = (n, nd, f.q, f.v2, f.v);
+            (self.cc[l], self.sc[l], self.ax[l], self.ay[l]) = (f.cc, f.sc, f.ax, f.ay);
+        }
+    }
+
+    /// Lane `l`'s kinematics.
+    #[inline(always)]
+    fn fast(&self, l: usize) -> Fast {
+        Fast {
+            q: self.q[l],
+            v2: self.v2[l],
+            v: self.v[l],
+            cc: self.cc[l],
+            sc: self.sc[l],
+            ax: self.ax[l],
+            ay: self.ay[l],
+        }
+    }
+}
+
+/// Whether `(ã_x, ã_y)` lies inside an octagon inscribed in the diamond of the limits scaled
+/// by `theta`, and under its `a_x,max` (so u ≤ 1 there). In the normalised quadrant
+/// `X = |ã_x|/θ|a_x,min|`, `Y = |ã_y|/θ a_y,max` the diamond `X^p + Y^p ≤ 1` is convex
+/// (p ≥ 1) and holds (1, 0), (0, 1) and (c, c) with `c = 2^(−1/p)`, so it holds their hull;
+/// `c_lb`, the chord of the concave `2^(−1/p)` over p ∈ [1, 2], is below c. The hull contains
+/// the inscribed L1 diamond (c ≥ ½). Written without divisions (both limits > 0).
+#[inline(always)]
+fn inside_l1(base: &Limits, axt: f64, ayt: f64, theta: f64) -> bool {
+    const CHORD: f64 = std::f64::consts::FRAC_1_SQRT_2 - 0.5;
+    let c = 0.5 - 1e-9 + CHORD * (base.p.clamp(1.0, 2.0) - 1.0);
+    let (a1, b1) = (base.ax_min.abs(), base.ay_max);
+    let (xb, ya) = (axt.abs() * b1, ayt.abs() * a1);
+    let lim = c * theta * (a1 * b1);
+    c * xb + (1.0 - c) * ya <= lim && (1.0 - c) * xb + c * ya <= lim && axt <= theta * base.ax_max
+}
+
+/// [`lateral_at`] from raw quintic coefficients, `rel` 1 (raceline-relative) or 0.
+#[inline(always)]
+fn lateral_coef(lp: &LongPoint, c: &[f64; 6], t: f64, rel: f64) -> (f64, f64, f64) {
+    let [n, nd, ndd, _] = Quintic { c: *c }.eval(t);
+    (
+        n + rel * lp.n_rl,
+        nd + rel * lp.n_dot_rl,
+        ndd + rel * lp.n_ddot_rl,
+    )
+}
+
+/// Lateral sample at `t` of a candidate with profile point `lp`, lateral `poly`, `relative`
+/// to the racing line or not: (n, ṅ, n̈).
+#[inline(always)]
+fn lateral_at(lp: &LongPoint, poly: &Quintic, t: f64, relative: bool) -> (f64, f64, f64) {
+    lateral_coef(lp, &poly.c, t, if relative { 1.0 } else { 0.0 })
+}
+
 /// Velocity-frame kinematics without trigonometry: V², V, cos χ, sin χ, a_x, a_y
 /// (`tum-methods.md` §5.3 Step 4; equal to [`frenet_to_velocity`]).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Fast {
+    q: f64,
     v2: f64,
     v: f64,
     cc: f64,
@@ -1032,6 +1380,7 @@ fn fast_kinematics(sd: f64, sdd: f64, n: f64, nd: f64, ndd: f64, oz: f64, doz: f
     let ay =
         (sd * nd * (w + oz * nd) - sdd * nd * q + sd * sd * sd * oz * q * q + sd * ndd * q) * iv;
     Fast {
+        q,
         v2,
         v,
         cc: qsd * iv,
@@ -1119,6 +1468,155 @@ mod tests {
             assert!((a.ay - b.ay).abs() < tol(a.ay), "{} {}", a.ay, b.ay);
             assert!((a.chi.cos() - b.cc).abs() < 1e-9 && (a.chi.sin() - b.sc).abs() < 1e-9);
             assert!((a.kappa - b.ay / b.v2).abs() < tol(a.kappa));
+        }
+    }
+
+    /// The fused, lane-wise pass gives what a plain per-candidate evaluation gives: geometry and
+    /// costs from the reference kinematics (to rounding), friction and grip cost bit for bit
+    /// equal to [`Planner::evaluate_friction`], under a map, a uniform θ, with and without the
+    /// filter, with an opponent near the line.
+    #[test]
+    fn fused_pass_matches_per_candidate_evaluation() {
+        use crate::raceline::{RacelineOptions, speed_profile};
+        use griprace_env_core::gg::{Edge, GgTables};
+        use griprace_env_core::gripmap::{Grid, Zone};
+        use griprace_env_core::track::builtin;
+        use griprace_env_core::vehicle::VehicleParams;
+
+        let lim = Limits {
+            ax_min: -15.0,
+            ax_max: 8.0,
+            ay_max: 15.0,
+            p: 1.6,
+        };
+        let tables = GgTables::uniform(15.0, lim).unwrap();
+        let track = builtin::get("ring").unwrap();
+        let opts = RacelineOptions {
+            ds: 2.0,
+            v_max: Some(60.0),
+            ..RacelineOptions::default()
+        };
+        let gg_line = GgLookup::new(&tables, 0.1, Edge::Clamp).unwrap();
+        let n0 = vec![0.0; (track.length() / 2.0).ceil() as usize];
+        let line =
+            speed_profile(&track, &gg_line, None, &VehicleParams::av21(), &n0, &opts).unwrap();
+        let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
+        let map = GripMap::uniform(grid, 1.0)
+            .unwrap()
+            .with_zones(&[Zone {
+                s_start: 330.0,
+                s_end: 420.0,
+                n_min: -8.0,
+                n_max: 2.0,
+                value: 0.5,
+                soft: 2.0,
+            }])
+            .unwrap();
+        for filter in [true, false] {
+            let cfg = PlannerConfig {
+                friction_filter: filter,
+                ..PlannerConfig::default()
+            };
+            let rl = RacingLine::new(&track, &line).unwrap();
+            let gg = GgLookup::new(&tables, 0.0, Edge::Clamp).unwrap();
+            let mut p = Planner::new(&track, rl, gg, 1.93, 4.88, cfg.clone()).unwrap();
+            let r = p.racing_line().at(300.0);
+            let oz = track.sample(300.0).omega_z;
+            let ego =
+                EgoState::from_velocity_frame(&track, 300.0, r.n, r.v, r.chi, 0.0, r.v * r.v * oz);
+            let opp = [Opponent {
+                prediction: Prediction::ConstantSpeed {
+                    s: 330.0,
+                    n: p.racing_line().at(330.0).n,
+                    v: 0.7 * r.v,
+                },
+                length: 4.88,
+                width: 1.93,
+            }];
+            for grip in [GripSource::Map(&map), GripSource::Uniform(0.8)] {
+                p.plan(&ego, &opp, grip).unwrap();
+                let (nt, nl, nlat) = (cfg.num_samples, cfg.v_samples, cfg.n_samples);
+                // The baseline build of the kernel equals the dispatched (vector) one.
+                let per = 2 * nlat;
+                let mut base = vec![CandStat::default(); per];
+                for i in 0..nl {
+                    p.evaluate_profile_kernel(i, &grip, track.length(), filter, &mut base);
+                    let bits = |s: &CandStat| {
+                        [s.kappa, s.band, s.friction, s.j_v, s.j_n, s.j_p, s.j_grip]
+                            .map(f64::to_bits)
+                    };
+                    for (a, b) in base.iter().zip(&p.block[i * per..(i + 1) * per]) {
+                        assert_eq!(bits(a), bits(b), "profile {i}");
+                        assert_eq!(
+                            (a.collisions, a.friction_done),
+                            (b.collisions, b.friction_done)
+                        );
+                    }
+                }
+                let length = track.length();
+                let (mut done, mut collided, mut stopped) = (0, 0, 0);
+                for c in 0..cfg.candidates() {
+                    let st = p.stats[c];
+                    let (i, relative) = ((c / nlat) % nl, c >= nl * nlat);
+                    let poly = p.lat_polys[c];
+                    let (mut kappa, mut band, mut jv, mut jn, mut jp, mut coll) =
+                        (0.0f64, f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0u32);
+                    for j in 0..nt {
+                        let q = p.point(i, j, &poly, relative);
+                        let lp = &p.long[i * nt + j];
+                        let tr = &p.samples[i * nt + j];
+                        kappa = kappa.max(q.kappa.abs());
+                        let hw = 0.5 * 1.93 + cfg.safety_distance;
+                        band = band.max((tr.w_right + hw - q.n).max(q.n - (tr.w_left - hw)));
+                        let (so, no, hl, hwo) = p.preds[j];
+                        let ds = wrap_half(tr.s - so, length);
+                        if j + 1 < nt {
+                            let dt = p.times[j + 1] - p.times[j];
+                            let dv = (q.v - lp.v_rl) / lp.v_rl.max(1.0);
+                            jv += cfg.w_v * dv * dv * dt;
+                            jn += cfg.w_n * (lp.n_rl - q.n).powi(2) * dt;
+                            let arg = -cfg.k_s * ds * ds - cfg.k_n * (q.n - no).powi(2);
+                            if arg > -60.0 {
+                                jp += cfg.w_p * arg.exp() * dt;
+                            }
+                        }
+                        if ds.abs() < hl + 0.5 * 4.88 + cfg.collision_margin
+                            && (q.n - no).abs() < hwo + 0.5 * 1.93 + cfg.collision_margin
+                        {
+                            coll += 1;
+                        }
+                    }
+                    let close =
+                        |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
+                    assert!(close(st.kappa, kappa), "c {c}: κ {} vs {kappa}", st.kappa);
+                    assert!(close(st.band, band), "c {c}: band {} vs {band}", st.band);
+                    assert!(close(st.j_v, jv) && close(st.j_n, jn), "c {c}: {st:?}");
+                    assert!(close(st.j_p, jp), "c {c}: j_p {} vs {jp}", st.j_p);
+                    assert_eq!(st.collisions, coll, "c {c}");
+                    collided += usize::from(coll > 0);
+                    if st.friction_done {
+                        done += 1;
+                        // Stopped at a failing point, or complete (also when the filter's
+                        // fallback re-evaluated every candidate in full).
+                        let early = filter && st.j_grip.is_infinite();
+                        stopped += usize::from(early);
+                        let (fr, jg) = p.evaluate_friction(c, &grip, early);
+                        assert_eq!(
+                            (st.friction.to_bits(), st.j_grip.to_bits()),
+                            (fr.to_bits(), jg.to_bits()),
+                            "c {c}"
+                        );
+                    }
+                }
+                eprintln!(
+                    "filter {filter}: {done} complete, {stopped} stopped early, {collided} collide"
+                );
+                assert!(
+                    done > cfg.candidates() / 2 && collided > 0,
+                    "done {done}, collided {collided}"
+                );
+                assert_eq!(stopped > 0, filter && p.stats().valid[2] > 0);
+            }
         }
     }
 }

@@ -106,15 +106,16 @@ def bench_planner(
     gg: _Path,
     *,
     raceline: _Path | None = None,
-    rounds: int = 5,
-    per_round: int = 40,
+    rounds: int = 21,
+    per_round: int = 10,
 ) -> dict[str, Any]:
     """Times one cycle of the sampling planner (1200 candidates × 30 points, one opponent) on
     ``track`` with the belief GripMap look-ups and without them, interleaved (``rounds``
-    alternations of ``per_round`` cycles, medians, on the calling thread). The racing line is the
+    alternations of ``per_round`` cycles, medians; the overhead is the median ratio of paired
+    rounds; on the calling thread). The racing line is the
     reference CSV ``raceline`` or, without it, the fixed-path speed profile along the centre line
     under the tables in ``gg``. Returns ``cycle_ms_with_gripmap``, ``cycle_ms_without_gripmap``,
-    ``overhead_ratio`` (with/without), ``candidates``, ``points``, ``cycles``."""
+    ``overhead_ratio`` (with/without, median of the rounds), ``candidates``, ``points``, ``cycles``."""
 
 def render_png(
     track: Track,

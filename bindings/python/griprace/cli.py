@@ -233,8 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--track", default="lvms_oval", help="built-in track name or track file (default lvms_oval)")
     b.add_argument("--gg", required=True, help="directory of the g-g-g-v tables (.npy)")
     b.add_argument("--raceline", default=None, help="racing-line CSV on the track's grid (default: centre-line speed profile)")
-    b.add_argument("--rounds", type=int, default=5, help="alternations of the two variants (default 5)")
-    b.add_argument("--per-round", type=int, default=40, help="cycles per variant and round (default 40)")
+    b.add_argument("--rounds", type=int, default=21, help="alternations of the two variants (default 21)")
+    b.add_argument("--per-round", type=int, default=10, help="cycles per variant and round (default 10)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
     return p

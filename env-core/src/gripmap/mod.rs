@@ -392,6 +392,20 @@ impl GripMap {
         self.theta[self.ix.flat(s, n)]
     }
 
+    /// Offset `i·N` in [`GripMap::theta`] of the row containing `s` (wrapped, clipped): with
+    /// [`GripMap::column`], `theta()[row_offset(s) + column(n)] == lookup(s, n)`. For callers
+    /// that look up many `n` at one `s` (a planner's candidates at one time step share it).
+    #[inline]
+    pub fn row_offset(&self, s: f64) -> usize {
+        index::to_usize(self.ix.i_of_wrapped(self.ix.wrap(s))) * self.grid.n_lat()
+    }
+
+    /// Column index of `n` (clipped to the grid), for [`GripMap::row_offset`].
+    #[inline(always)]
+    pub fn column(&self, n: f64) -> usize {
+        index::to_usize(self.ix.j_of(n))
+    }
+
     /// θ of the cell containing `(s, n)` in channel `c`; NaN when `c` is out of range.
     #[inline]
     pub fn lookup_channel(&self, c: usize, s: f64, n: f64) -> f64 {
