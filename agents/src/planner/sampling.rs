@@ -1008,6 +1008,7 @@ impl Planner {
             // The friction test's lanes outside the shortcut: (lane, ã_x, ã_y, limits), θ.
             let mut need = [(0u8, 0.0f64, 0.0f64, NO_LIMITS); LANES];
             let mut thetas = [0.0f64; LANES];
+            let mut octs = [Octagon::default(); LANES];
             for (j, lp) in long.iter().enumerate() {
                 let last = j + 1 == nt;
                 // Δt = 0 at the last point: its speed and lateral terms add +0.
@@ -1046,28 +1047,37 @@ impl Planner {
                     let (n, nd, f) = (lanes.n[l], lanes.nd[l], lanes.fast(l));
                     let (axt, ayt, g) = self.apparent(lp, &f, n, nd);
                     let base = self.gg.diamond(f.v, g);
-                    let inside = inside_l1(&base, axt, ayt, theta_lo);
+                    let oct = Octagon::new(&base, axt, ayt);
+                    let inside = oct.inside(theta_lo);
                     need[n_need] = (l as u8, axt, ayt, base);
+                    octs[n_need] = oct;
                     n_need += usize::from(!inside);
                     let fr = st.friction.max(-cfg.gg_abs_margin);
                     st.friction = if inside { fr } else { st.friction };
                 }
-                // The look-ups and the same test at the local θ (branch-free again), then the
-                // full test for the lanes left.
+                // The look-ups and the same test at the local θ (branch-free again; a uniform
+                // θ is the shortcut's own, so nothing passes there), then the full test for
+                // the lanes left.
                 let mut n_left = 0;
-                for k in 0..n_need {
-                    let (l, axt, ayt, base) = need[k];
-                    let theta = match grip {
-                        GripSource::Uniform(t) => *t,
-                        GripSource::Map(g) => g.theta()[lp.row + g.column(lanes.n[usize::from(l)])],
-                    };
-                    let inside = inside_l1(&base, axt, ayt, theta);
-                    let st = &mut out[usize::from(l)];
-                    let fr = st.friction.max(-cfg.gg_abs_margin);
-                    st.friction = if inside { fr } else { st.friction };
-                    need[n_left] = need[k];
-                    thetas[n_left] = theta;
-                    n_left += usize::from(!inside);
+                match grip {
+                    GripSource::Uniform(t) => {
+                        thetas[..n_need].fill(*t);
+                        n_left = n_need;
+                    }
+                    GripSource::Map(g) => {
+                        let th = g.theta();
+                        for k in 0..n_need {
+                            let l = usize::from(need[k].0);
+                            let theta = th[lp.row + g.column(lanes.n[l])];
+                            let inside = octs[k].inside(theta);
+                            let st = &mut out[l];
+                            let fr = st.friction.max(-cfg.gg_abs_margin);
+                            st.friction = if inside { fr } else { st.friction };
+                            need[n_left] = need[k];
+                            thetas[n_left] = theta;
+                            n_left += usize::from(!inside);
+                        }
+                    }
                 }
                 for (&(l, axt, ayt, base), &theta) in need[..n_left].iter().zip(&thetas) {
                     let l = usize::from(l);
@@ -1329,12 +1339,40 @@ impl Lanes {
 /// the inscribed L1 diamond (c ≥ ½). Written without divisions (both limits > 0).
 #[inline(always)]
 fn inside_l1(base: &Limits, axt: f64, ayt: f64, theta: f64) -> bool {
-    const CHORD: f64 = std::f64::consts::FRAC_1_SQRT_2 - 0.5;
-    let c = 0.5 - 1e-9 + CHORD * (base.p.clamp(1.0, 2.0) - 1.0);
-    let (a1, b1) = (base.ax_min.abs(), base.ay_max);
-    let (xb, ya) = (axt.abs() * b1, ayt.abs() * a1);
-    let lim = c * theta * (a1 * b1);
-    c * xb + (1.0 - c) * ya <= lim && (1.0 - c) * xb + c * ya <= lim && axt <= theta * base.ax_max
+    Octagon::new(base, axt, ayt).inside(theta)
+}
+
+/// [`inside_l1`]'s θ-free part for one point: `inside(θ)` is three products and comparisons.
+#[derive(Debug, Clone, Copy, Default)]
+struct Octagon {
+    s1: f64,
+    s2: f64,
+    lim: f64,
+    axt: f64,
+    ax_max: f64,
+}
+
+impl Octagon {
+    #[inline(always)]
+    fn new(base: &Limits, axt: f64, ayt: f64) -> Octagon {
+        const CHORD: f64 = std::f64::consts::FRAC_1_SQRT_2 - 0.5;
+        let c = 0.5 - 1e-9 + CHORD * (base.p.clamp(1.0, 2.0) - 1.0);
+        let (a1, b1) = (base.ax_min.abs(), base.ay_max);
+        let (xb, ya) = (axt.abs() * b1, ayt.abs() * a1);
+        Octagon {
+            s1: c * xb + (1.0 - c) * ya,
+            s2: (1.0 - c) * xb + c * ya,
+            lim: c * (a1 * b1),
+            axt,
+            ax_max: base.ax_max,
+        }
+    }
+
+    #[inline(always)]
+    fn inside(&self, theta: f64) -> bool {
+        let lim = theta * self.lim;
+        self.s1 <= lim && self.s2 <= lim && self.axt <= theta * self.ax_max
+    }
 }
 
 /// [`lateral_at`] from raw quintic coefficients, `rel` 1 (raceline-relative) or 0.
