@@ -292,6 +292,11 @@ impl PlannerAgent {
         &self.planner
     }
 
+    /// The planner, mutable (e.g. for [`Planner::set_target`]).
+    pub fn planner_mut(&mut self) -> &mut Planner {
+        &mut self.planner
+    }
+
     /// The current plan (empty before the first [`act`](Self::act)).
     pub fn plan(&self) -> &Trajectory {
         self.planner.trajectory()

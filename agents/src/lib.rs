@@ -7,5 +7,6 @@ pub use griprace_env_core as core;
 
 pub mod agent;
 pub mod control;
+pub mod env;
 pub mod planner;
 pub mod raceline;

@@ -356,6 +356,7 @@ pub struct Planner {
     preds: Vec<(f64, f64, f64, f64)>,
     out: Trajectory,
     last: PlanStats,
+    target: Option<(f64, f64)>,
 }
 
 /// `linspace(a, b, m)` into the first `m` slots of `out` (`m ≥ 2`).
@@ -426,6 +427,7 @@ impl Planner {
             preds: Vec::new(),
             out: Trajectory::default(),
             last: PlanStats::default(),
+            target: None,
         };
         p.reserve();
         Ok(p)
@@ -447,6 +449,22 @@ impl Planner {
         self.valid.resize(c.candidates(), false);
         self.preds.reserve(nt * 8);
         self.out.points.reserve(nt);
+    }
+
+    /// Sets (or clears) a target end state `(n_end [m], speed_end [m/s])`: while set, each cycle
+    /// chooses, among the candidates valid after the checks, the one whose end point is nearest
+    /// to it (`Δn² + (ΔV / 5 m/s)²`; ties: the lower cost) instead of the cheapest. Errors: a
+    /// non-finite target.
+    pub fn set_target(&mut self, target: Option<(f64, f64)>) -> Result<()> {
+        if let Some((n, v)) = target
+            && !(n.is_finite() && v.is_finite())
+        {
+            return Err(Error::invalid(format!(
+                "planner: target (n = {n}, speed = {v}) must be finite"
+            )));
+        }
+        self.target = target;
+        Ok(())
     }
 
     /// The configuration.
@@ -793,12 +811,22 @@ impl Planner {
             last.valid[q] = self.valid[..nc].iter().filter(|v| **v).count();
         }
         let mut chosen = (f64::INFINITY, 0usize);
+        let mut nearest = f64::INFINITY;
         for c in 0..nc {
             if self.valid[c] {
                 let s = &self.stats[c];
                 let j = s.j_v + s.j_n + s.j_p + s.j_grip;
-                if j < chosen.0 || chosen.0.is_infinite() {
+                let d = match self.target {
+                    Some((n_t, v_t)) => {
+                        let e =
+                            self.point((c / nlat) % nl, nt - 1, &self.lat_polys[c], c >= nl * nlat);
+                        (e.n - n_t).powi(2) + ((e.v - v_t) / 5.0).powi(2)
+                    }
+                    None => 0.0,
+                };
+                if d < nearest || (d == nearest && (j < chosen.0 || chosen.0.is_infinite())) {
                     chosen = (j, c);
+                    nearest = d;
                 }
             }
         }

@@ -1,0 +1,203 @@
+//! Tests of the racing environment (`griprace_agents::env`) behind the Python front.
+
+use griprace_agents::env::{EnvConfig, RaceEnv, RaceEnvBatch, StepOutcome};
+
+fn run(env: &mut RaceEnv, steps: usize, policy: impl Fn(usize) -> [f64; 2]) -> (Vec<f32>, f64) {
+    let nc = env.n_controlled();
+    let mut obs = vec![0.0; nc * env.obs_dim()];
+    let mut out = vec![StepOutcome::default(); nc];
+    env.reset(Some(3), &mut obs).unwrap();
+    let mut total = 0.0;
+    for k in 0..steps {
+        if (0..nc).all(|i| env.done(i)) {
+            break;
+        }
+        let a: Vec<f64> = (0..nc).flat_map(|_| policy(k)).collect();
+        env.step(&a, &mut obs, &mut out).unwrap();
+        total += out[0].reward;
+        assert!(obs.iter().all(|x| x.is_finite()));
+    }
+    (obs, total)
+}
+
+#[test]
+fn default_env_drives_and_is_deterministic() {
+    let cfg = EnvConfig::default();
+    let mut env = RaceEnv::new(cfg.clone(), 1).unwrap();
+    assert_eq!(env.world().n_cars(), 3);
+    assert!(env.obs_names().iter().any(|n| n.contains("theta")));
+    let d0 = env.world().race().distance(0);
+    let (o1, r1) = run(&mut env, 100, |_| [0.0, 0.3]);
+    let moved = env.world().race().distance(0) - d0;
+    assert!(moved > 150.0, "the ego moved {moved} m in 5 s");
+    assert!(
+        r1.is_finite() && env.reward_terms(0).progress > 0.0,
+        "reward {r1}"
+    );
+    // The opponents drive themselves.
+    for i in 1..3 {
+        assert!(env.world().race().distance(i) > 150.0);
+    }
+    let mut again = RaceEnv::new(cfg, 1).unwrap();
+    let (o2, r2) = run(&mut again, 100, |_| [0.0, 0.3]);
+    assert_eq!(o1, o2);
+    assert_eq!(r1.to_bits(), r2.to_bits());
+}
+
+#[test]
+fn action_modes_and_privileged_obs() {
+    let accel = EnvConfig {
+        car_model: "point_mass".into(),
+        action_mode: "accel".into(),
+        n_cars: 1,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(accel, 1).unwrap();
+    run(&mut env, 60, |_| [0.2, 0.0]);
+    assert!(env.world().race().distance(0) > 100.0);
+    let target = EnvConfig {
+        action_mode: "target".into(),
+        n_cars: 2,
+        privileged: true,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(target, 1).unwrap();
+    assert!(env.obs_names().iter().any(|n| n == "truth.theta_true"));
+    run(&mut env, 100, |_| [0.0, 0.5]);
+    let d = env.world().race().distance(0);
+    assert!(d > 200.0, "target mode moved {d} m");
+    assert!(!env.world().car(0).spun());
+}
+
+#[test]
+fn full_throttle_ends_the_episode_with_events() {
+    let cfg = EnvConfig {
+        n_cars: 1,
+        max_time: 30.0,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg, 1).unwrap();
+    let mut obs = vec![0.0; env.obs_dim()];
+    let mut out = [StepOutcome::default()];
+    env.reset(None, &mut obs).unwrap();
+    let (mut events, mut steps) = (0, 0);
+    while !env.done(0) {
+        env.step(&[0.0, 1.0], &mut obs, &mut out).unwrap();
+        events += env.events().len();
+        steps += 1;
+    }
+    assert!(out[0].terminated || out[0].truncated);
+    assert!(
+        events > 0 && steps <= 600,
+        "{events} events in {steps} steps"
+    );
+    assert!(env.step(&[0.0, 0.0], &mut obs, &mut out).is_err());
+}
+
+#[test]
+fn bad_input_is_rejected_and_changes_nothing() {
+    for (cfg, what) in [
+        (
+            EnvConfig {
+                n_cars: 0,
+                ..EnvConfig::default()
+            },
+            "n_cars",
+        ),
+        (
+            EnvConfig {
+                action_mode: "fly".into(),
+                ..EnvConfig::default()
+            },
+            "action_mode",
+        ),
+        (
+            EnvConfig {
+                car_model: "point_mass".into(),
+                ..EnvConfig::default()
+            },
+            "actuator",
+        ),
+        (
+            EnvConfig {
+                control_dt: 0.015,
+                ..EnvConfig::default()
+            },
+            "control_dt",
+        ),
+        (
+            EnvConfig {
+                track: "no_such_track".into(),
+                ..EnvConfig::default()
+            },
+            "no_such_track",
+        ),
+    ] {
+        let e = RaceEnv::new(cfg, 1).unwrap_err().to_string();
+        assert!(e.contains(what), "{e}");
+    }
+    let mut env = RaceEnv::new(
+        EnvConfig {
+            n_cars: 1,
+            ..EnvConfig::default()
+        },
+        1,
+    )
+    .unwrap();
+    let mut obs = vec![0.0; env.obs_dim()];
+    let mut out = [StepOutcome::default()];
+    env.reset(Some(1), &mut obs).unwrap();
+    let before = obs.clone();
+    for a in [[f64::NAN, 0.0], [0.0, 1.5]] {
+        let e = env.step(&a, &mut obs, &mut out).unwrap_err().to_string();
+        assert!(e.contains("action[0]"), "{e}");
+    }
+    assert!(env.step(&[0.0], &mut obs, &mut out).is_err());
+    assert_eq!(obs, before);
+    assert_eq!(env.world().steps(), 0);
+}
+
+#[test]
+fn batch_equals_single_envs_with_autoreset() {
+    let cfg = EnvConfig {
+        n_cars: 2,
+        max_time: 1.0,
+        ..EnvConfig::default()
+    };
+    let n = 3;
+    let mut batch = RaceEnvBatch::new(cfg.clone(), n).unwrap();
+    let d = batch.env(0).obs_dim();
+    let mut obs = vec![0.0; n * d];
+    let mut out = vec![StepOutcome::default(); n];
+    batch.reset(Some(10), &mut obs).unwrap();
+    let mut singles: Vec<RaceEnv> = (0..n)
+        .map(|_| RaceEnv::new(cfg.clone(), 1).unwrap())
+        .collect();
+    let mut so = vec![vec![0.0f32; d]; n];
+    for (k, e) in singles.iter_mut().enumerate() {
+        e.reset(Some(10 + k as u64), &mut so[k]).unwrap();
+        assert_eq!(&obs[k * d..(k + 1) * d], &so[k][..]);
+    }
+    let mut resets = 0;
+    for step in 0..30 {
+        let a: Vec<f64> = (0..n)
+            .flat_map(|k| [0.0, 0.1 * k as f64 + 0.01 * step as f64])
+            .collect();
+        batch.step(&a, &mut obs, &mut out).unwrap();
+        for k in 0..n {
+            let mut o1 = [StepOutcome::default()];
+            if singles[k].done(0) {
+                singles[k].reset(None, &mut so[k]).unwrap();
+                resets += 1;
+                assert_eq!(out[k], StepOutcome::default());
+            } else {
+                singles[k]
+                    .step(&a[2 * k..2 * k + 2], &mut so[k], &mut o1)
+                    .unwrap();
+                assert_eq!(out[k], o1[0], "env {k} step {step}");
+            }
+            assert_eq!(&obs[k * d..(k + 1) * d], &so[k][..], "env {k} step {step}");
+        }
+    }
+    assert!(resets >= n, "{resets} autoresets");
+}
