@@ -7,8 +7,12 @@
 //! the reference line dashed. A vertical colour bar on the right runs from the minimum (bottom
 //! tick) to the maximum (top tick), labelled with their values in a small built-in bitmap font
 //! ([`font`]); a caption in the top-left corner names the track, its length and the grid.
+//!
+//! Per-frame pictures of a running world (cars, planned paths, a HUD over a cached background)
+//! are drawn by [`world::WorldRenderer`].
 
 pub mod font;
+pub mod world;
 
 use std::path::Path as FsPath;
 
@@ -84,7 +88,7 @@ const BAR_W: f32 = 22.0;
 const BAR_GAP: f32 = 24.0;
 const TICK: f32 = 8.0;
 
-fn paint_rgb(c: [u8; 3], a: u8, aa: bool) -> Paint<'static> {
+pub(crate) fn paint_rgb(c: [u8; 3], a: u8, aa: bool) -> Paint<'static> {
     let mut p = Paint::default();
     p.set_color_rgba8(c[0], c[1], c[2], a);
     p.anti_alias = aa;
@@ -137,8 +141,10 @@ fn validate(track: &Track, gm: Option<&GripMap>, o: &RenderOptions) -> Result<Op
 }
 
 /// World xy → pixel mapping.
-struct View {
-    scale: f64,
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct View {
+    /// Pixels per metre.
+    pub(crate) scale: f64,
     cx: f64,
     cy: f64,
     ox: f64,
@@ -146,7 +152,7 @@ struct View {
 }
 
 impl View {
-    fn px(&self, x: f64, y: f64) -> (f32, f32) {
+    pub(crate) fn px(&self, x: f64, y: f64) -> (f32, f32) {
         (
             (self.ox + (x - self.cx) * self.scale) as f32,
             (self.oy - (y - self.cy) * self.scale) as f32,
@@ -171,6 +177,16 @@ fn polyline(view: &View, pts: &[[f64; 2]], close: bool) -> Option<Path> {
 }
 
 fn draw(track: &Track, gm: Option<&GripMap>, o: &RenderOptions) -> Result<Pixmap> {
+    draw_layers(track, gm, o, true).map(|(pm, _)| pm)
+}
+
+/// The picture of [`render`] (with the caption when `caption`) and its xy → pixel mapping.
+pub(crate) fn draw_layers(
+    track: &Track,
+    gm: Option<&GripMap>,
+    o: &RenderOptions,
+    caption: bool,
+) -> Result<(Pixmap, View)> {
     let range = validate(track, gm, o)?;
     let mut pm = Pixmap::new(o.width, o.height).ok_or_else(|| {
         Error::invalid(format!("cannot allocate a {}×{} image", o.width, o.height))
@@ -252,7 +268,9 @@ fn draw(track: &Track, gm: Option<&GripMap>, o: &RenderOptions) -> Result<Pixmap
         draw_cells(&mut pm, track, gm, o.channel, (lo, hi), &view);
         draw_bar(&mut pm, o, (lo, hi));
     }
-    draw_caption(&mut pm, track, gm, o);
+    if caption {
+        draw_caption(&mut pm, track, gm, o);
+    }
 
     let edge_paint = paint_rgb([0, 0, 0], 255, true);
     let edge_stroke = Stroke {
@@ -283,7 +301,7 @@ fn draw(track: &Track, gm: Option<&GripMap>, o: &RenderOptions) -> Result<Pixmap
             None,
         );
     }
-    Ok(pm)
+    Ok((pm, view))
 }
 
 fn draw_cells(
@@ -345,7 +363,7 @@ fn draw_cells(
 }
 
 /// Font scale of the labels: 2 on images at least 800 px wide, else 1.
-fn label_scale(o: &RenderOptions) -> u32 {
+pub(crate) fn label_scale(o: &RenderOptions) -> u32 {
     if o.width >= 800 { 2 } else { 1 }
 }
 
@@ -356,7 +374,7 @@ fn label_width(o: &RenderOptions) -> f32 {
 }
 
 /// Horizontal space taken by the colour bar, its ticks and labels.
-fn bar_space(o: &RenderOptions) -> f32 {
+pub(crate) fn bar_space(o: &RenderOptions) -> f32 {
     BAR_W + BAR_GAP + TICK + label_width(o)
 }
 

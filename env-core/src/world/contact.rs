@@ -572,9 +572,22 @@ pub(crate) fn resolve(world: &mut World, t: f64) {
     }
 }
 
+/// Beyond this distance past an edge plus its reach [m], a footprint counts as wholly outside
+/// without projecting its corners (see [`edge_excess`]).
+const FAR_OFF: f64 = 1.0;
+
 /// How far the footprint's corners reach beyond the left and right edges [m] (≤ 0 when inside),
 /// and the `(s, n)` of the corner farthest out.
+///
+/// A car whose centre is more than its reach plus [`FAR_OFF`] beyond an edge has every corner
+/// beyond it too: then the excess is the centre's plus the reach (the farthest a corner can be),
+/// without projecting the corners (far from the ribbon that projection searches every segment).
 fn edge_excess(track: &Track, g: &Geo) -> ((f64, f64), [f64; 2]) {
+    let (s, n) = (g.pose.s, g.pose.n);
+    let (cl, cr) = (n - track.w_left(s), track.w_right(s) - n);
+    if cl.max(cr) > g.reach + FAR_OFF {
+        return ((cl + g.reach, cr + g.reach), [s, n]);
+    }
     let corners = footprint_frenet(track, &g.pose, g.length, g.width);
     let mut left = f64::NEG_INFINITY;
     let mut right = f64::NEG_INFINITY;
