@@ -19,7 +19,7 @@ demo: $(PY)
 
 ## Editable install with the test extra, Rust tests, then the Python tests.
 test: $(PY)
-	$(PIP) install -e '.[test]'
+	$(PIP) install -e '.[test,human]'
 	cargo test --workspace
 	$(PY) -m pytest -q tests
 

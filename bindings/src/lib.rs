@@ -5,6 +5,7 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod env;
 mod errors;
 mod gg;
 mod gripmap;
@@ -18,6 +19,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<track::PyTrack>()?;
     m.add_class::<gripmap::PyGripMap>()?;
+    m.add_class::<env::PyRaceEnv>()?;
+    m.add_class::<env::PyRaceEnvBatch>()?;
     m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(gripmap::render_png, m)?)?;
     m.add_function(wrap_pyfunction!(gg::load_gg, m)?)?;

@@ -35,6 +35,13 @@ if _core_version != __version__:  # pragma: no cover - only on a stale editable 
         stacklevel=2,
     )
 
+from ._register import register_envs
+from .env import GripRaceEnv
+from .multi import GripRaceParallelEnv, parallel_env
+from .vector import GripRaceVecEnv
+
+register_envs()
+
 __all__ = [
     "GripMap",
     "Track",
@@ -44,5 +51,10 @@ __all__ = [
     "load_gg",
     "optimize_raceline",
     "render_png",
+    "GripRaceEnv",
+    "GripRaceParallelEnv",
+    "GripRaceVecEnv",
+    "parallel_env",
+    "register_envs",
     "__version__",
 ]

@@ -373,3 +373,123 @@ class GripMap:
         theta_range: tuple[float, float] | None = None,
     ) -> None:
         """Renders ``track`` coloured by θ of ``channel`` to a PNG file (see ``render_png``)."""
+
+
+class RaceEnvCore:
+    """One GripRace race: the first ``n_controlled`` cars driven by the caller, the others by
+    the built-in planner agents (the engine of ``GripRaceEnv`` and ``GripRaceParallelEnv``).
+
+    ``config_json`` is a JSON object of options (every key optional; see ``griprace.env`` for
+    the list and the defaults). Unknown keys or bad values raise ``ValueError`` naming the key,
+    a missing track or map file ``FileNotFoundError``. ``n_controlled`` lies in ``[1, n_cars]``."""
+
+    def __init__(self, config_json: str, n_controlled: int) -> None: ...
+    @property
+    def obs_names(self) -> list[str]:
+        """Names of one car's observation floats, in order (``ego.*``, ``look{k}.*``,
+        ``opp{j}.*``, and ``truth.*`` when ``privileged``)."""
+    @property
+    def obs_dim(self) -> int:
+        """Floats per car observation (``len(obs_names)``)."""
+    @property
+    def action_dim(self) -> int:
+        """Floats per car action (2)."""
+    @property
+    def action_mode(self) -> str:
+        """``"actuator"``, ``"accel"`` or ``"target"``."""
+    @property
+    def n_cars(self) -> int:
+        """Cars in the race."""
+    @property
+    def n_controlled(self) -> int:
+        """Cars driven by the caller (the first ``n_controlled``)."""
+    @property
+    def config_json(self) -> str:
+        """The full resolved configuration (every key, defaults filled in) as JSON."""
+    @property
+    def obs_low(self) -> float:
+        """Lower bound of every observation float (finite; values are clipped into it)."""
+    @property
+    def obs_high(self) -> float:
+        """Upper bound of every observation float (finite)."""
+    def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
+        """Restarts the race; ``seed`` None: the config's ``seed`` on the first reset, the
+        core's random stream afterwards. Returns the observations ``(n_controlled, obs_dim)``."""
+    def step(
+        self, actions: npt.NDArray[np.float32] | npt.NDArray[np.float64]
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+    ]:
+        """One env step (``control_dt``) with ``actions`` of shape ``(n_controlled, 2)``, every
+        value finite and in [-1, 1] (``ValueError`` otherwise; nothing changes). Returns
+        ``(obs (n_controlled, obs_dim) float32, reward (n_controlled,) float64, terminated
+        (n_controlled,) bool, truncated (n_controlled,) bool)``; a car already done gets
+        reward 0 and False/False. Stepping after every controlled car is done raises
+        (``RuntimeError``: call ``reset``)."""
+    def info(self, car: int) -> dict[str, Any]:
+        """Info of car ``car`` after the last step: ``time``, ``theta_true``, ``theta_belief``,
+        ``utilisation_true``, ``utilisation_belief``, ``sliding``, ``spun``, ``off_track``, ``speed``,
+        ``laps``, ``lap_times`` (list), ``progress`` [m], ``position`` (1-based), ``events``
+        (the last step's events: dicts with ``kind``, ``time``, ``s``, ``n`` and kind-specific
+        keys) and ``reward_terms`` (``progress``, ``grip_overuse``, ``off_track``, ``contact``,
+        ``spin``: the last step's weighted, signed reward parts)."""
+    def render(self, width: int = 600, height: int = 450) -> npt.NDArray[np.uint8]:
+        """A ``(height, width, 3)`` uint8 top-down frame: track, GripMap overlay, cars, planned
+        paths, HUD."""
+
+class RaceEnvBatchCore:
+    """``num_envs`` independent copies of the single-agent race (``n_controlled = 1``),
+    stepped in parallel with Gymnasium's ``NEXT_STEP`` autoreset (the engine of
+    ``GripRaceVecEnv``)."""
+
+    def __init__(self, config_json: str, num_envs: int) -> None: ...
+    @property
+    def obs_names(self) -> list[str]:
+        """Names of one env's observation floats, in order."""
+    @property
+    def obs_dim(self) -> int:
+        """Floats per observation."""
+    @property
+    def action_dim(self) -> int:
+        """Floats per action (2)."""
+    @property
+    def action_mode(self) -> str:
+        """``"actuator"``, ``"accel"`` or ``"target"``."""
+    @property
+    def num_envs(self) -> int:
+        """Number of envs."""
+    @property
+    def n_cars(self) -> int:
+        """Cars per env (the agent and the planner opponents)."""
+    @property
+    def config_json(self) -> str:
+        """The full resolved configuration as JSON."""
+    @property
+    def obs_low(self) -> float:
+        """Lower bound of every observation float."""
+    @property
+    def obs_high(self) -> float:
+        """Upper bound of every observation float."""
+    def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
+        """Resets every env (env ``k`` with ``seed + k``; None: each env's own next seed).
+        Returns ``(num_envs, obs_dim)`` float32."""
+    def step(
+        self, actions: npt.NDArray[np.float32] | npt.NDArray[np.float64]
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+    ]:
+        """One step of every env (``actions`` ``(num_envs, 2)`` in [-1, 1]). An env that ended
+        on the previous step is reset instead (its action ignored, reward 0, terminated =
+        truncated = False). Returns obs ``(num_envs, obs_dim)`` float32, reward float64,
+        terminated and truncated bool, each ``(num_envs,)``."""
+    def info_arrays(self) -> dict[str, npt.NDArray[Any]]:
+        """Per-env arrays ``(num_envs,)``: ``time``, ``theta_true``, ``utilisation_true``,
+        ``laps``, ``progress`` (float64 each)."""
+    def render(self, env: int = 0, width: int = 600, height: int = 450) -> npt.NDArray[np.uint8]:
+        """A ``(height, width, 3)`` uint8 frame of env ``env``."""

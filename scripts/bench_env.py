@@ -1,0 +1,230 @@
+#!/usr/bin/env python3
+"""Throughput of the GripRace Python fronts, against f1tenth_gym's measured figures.
+
+Three measurements, rendering off, random actions from a seeded numpy generator:
+
+1. ``env.step`` of ``gymnasium.make("GripRace-v0")`` with every default wrapper
+   (OrderEnforcing, PassiveEnvChecker). Only the ``step`` calls are timed: resets (after an
+   episode ends) and drawing the actions are excluded.
+2. ``gymnasium.make_vec("GripRace-v0", num_envs=N)`` (the Rust-batched ``GripRaceVecEnv``) for
+   each N of ``--num-envs`` (64 and 1024 by default). The autoresets happen inside ``step`` and
+   are included, as they are for anyone training on it.
+
+Each figure is given as env-steps/s (one env step = ``control_dt`` of simulated driving, 0.05 s
+by default) and car-steps/s = env-steps/s × ``n_cars`` (every car of the race is simulated:
+the agent and the planner opponents), with its ratio to f1tenth_gym.
+
+Usage::
+
+    .venv/bin/python scripts/bench_env.py                 # a table
+    .venv/bin/python scripts/bench_env.py --json          # one JSON object on stdout
+    .venv/bin/python scripts/bench_env.py --duration 5 --num-envs 16,256 --config '{"n_cars": 1}'
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from typing import Any, Sequence
+
+import numpy as np
+
+# f1tenth_gym (branch v1.0.0, 1 or 2 agents, rk4 / st model, 1080-beam lidar, env.step called
+# from Python, rendering off), medians of 5 runs on the project's 2-vCPU dev VM. Source:
+# shared/docs/peers.md (../shared beside the repo), section 2.2 "Measured here: f1tenth_gym",
+# table rows "v1.0.0 | 1" (3576 env steps/s wall; "≈ 3.6 k env-steps/s with 1 car") and
+# "v1.0.0 | 2" (557 env steps/s, 1161 car-steps/s; "≈ 1.2 k car-steps/s with 2").
+F1TENTH_ENV_STEPS_1CAR = 3576.0
+F1TENTH_CAR_STEPS_2CARS = 1161.0
+# f1tenth_gym_jax, 1 car, 128 envs under jax.vmap with lax.scan rollouts inside XLA (no Python per
+# step), same VM: peers.md section 2.2b. Only for context: not the same kind of measurement.
+F1TENTH_JAX_ENV_STEPS_1CAR_128ENVS = 29961.0
+PEERS_SOURCE = "shared/docs/peers.md §2.2 (f1tenth_gym v1.0.0) and §2.2b (f1tenth_gym_jax)"
+
+
+def _register() -> None:
+    import griprace  # noqa: F401  (registers GripRace-v0)
+    from griprace._register import register_envs
+
+    register_envs()  # idempotent; works before __init__ calls it too
+
+
+def bench_single(config: dict[str, Any], duration: float, seed: int, warmup: int) -> dict[str, Any]:
+    import gymnasium
+
+    env = gymnasium.make("GripRace-v0", **config)
+    cfg = env.unwrapped.config
+    n_cars, control_dt = int(cfg["n_cars"]), float(cfg["control_dt"])
+    rng = np.random.default_rng(seed)
+    block = 4096
+    actions = rng.uniform(-1.0, 1.0, (block, 2)).astype(np.float32)
+    env.reset(seed=seed)
+    for i in range(warmup):
+        _, _, terminated, truncated, _ = env.step(actions[i % block])
+        if terminated or truncated:
+            env.reset()
+    steps, resets, timed = 0, 0, 0.0
+    clock = time.perf_counter
+    start = clock()
+    while clock() - start < duration:
+        for i in range(256):
+            a = actions[(steps + i) % block]
+            t0 = clock()
+            _, _, terminated, truncated, _ = env.step(a)
+            timed += clock() - t0
+            if terminated or truncated:
+                env.reset()
+                resets += 1
+        steps += 256
+        if steps % block == 0:
+            actions = rng.uniform(-1.0, 1.0, (block, 2)).astype(np.float32)
+    env.close()
+    eps = steps / timed
+    return {
+        "what": "gymnasium.make env.step",
+        "num_envs": 1,
+        "n_cars": n_cars,
+        "steps": steps,
+        "resets": resets,
+        "seconds": timed,
+        "env_steps_per_s": eps,
+        "car_steps_per_s": eps * n_cars,
+        "us_per_env_step": 1e6 / eps,
+        "sim_seconds_per_wall_second": eps * control_dt,
+    }
+
+
+def bench_vec(config: dict[str, Any], num_envs: int, duration: float, seed: int, warmup: int) -> dict[str, Any]:
+    import gymnasium
+
+    envs = gymnasium.make_vec("GripRace-v0", num_envs=num_envs, **config)
+    cfg = envs.config
+    n_cars, control_dt = int(cfg["n_cars"]), float(cfg["control_dt"])
+    rng = np.random.default_rng(seed)
+    block = 64
+    actions = rng.uniform(-1.0, 1.0, (block, num_envs, 2)).astype(np.float32)
+    envs.reset(seed=seed)
+    for i in range(warmup):
+        envs.step(actions[i % block])
+    steps, timed, ends = 0, 0.0, 0
+    clock = time.perf_counter
+    start = clock()
+    while clock() - start < duration:
+        a = actions[steps % block]
+        t0 = clock()
+        _, _, terminated, truncated, _ = envs.step(a)
+        timed += clock() - t0
+        ends += int(np.count_nonzero(terminated | truncated))
+        steps += 1
+        if steps % block == 0:
+            actions = rng.uniform(-1.0, 1.0, (block, num_envs, 2)).astype(np.float32)
+    envs.close()
+    eps = steps * num_envs / timed
+    return {
+        "what": "gymnasium.make_vec step",
+        "num_envs": num_envs,
+        "n_cars": n_cars,
+        "steps": steps,
+        "episodes_ended": ends,
+        "seconds": timed,
+        "vector_steps_per_s": steps / timed,
+        "env_steps_per_s": eps,
+        "car_steps_per_s": eps * n_cars,
+        "us_per_env_step": 1e6 / eps,
+        "sim_seconds_per_wall_second": eps * control_dt,
+    }
+
+
+def _ratios(res: dict[str, Any]) -> dict[str, float]:
+    return {
+        "env_steps_vs_f1tenth_1car": res["env_steps_per_s"] / F1TENTH_ENV_STEPS_1CAR,
+        "car_steps_vs_f1tenth_2cars": res["car_steps_per_s"] / F1TENTH_CAR_STEPS_2CARS,
+        "env_steps_vs_f1tenth_jax_128envs": res["env_steps_per_s"] / F1TENTH_JAX_ENV_STEPS_1CAR_128ENVS,
+    }
+
+
+def _parse_num_envs(text: str) -> list[int]:
+    try:
+        values = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--num-envs: comma-separated integers expected, got {text!r}") from None
+    if any(v < 1 for v in values):
+        raise argparse.ArgumentTypeError("--num-envs: every value must be >= 1")
+    return values
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--duration", type=float, default=3.0, help="seconds of stepping per measurement (default 3)")
+    p.add_argument("--num-envs", type=_parse_num_envs, default=[64, 1024], help="vector sizes (default 64,1024)")
+    p.add_argument("--no-single", action="store_true", help="skip the single-env measurement")
+    p.add_argument("--no-vec", action="store_true", help="skip the vector measurements")
+    p.add_argument("--seed", type=int, default=0, help="seed of the env and of the random actions")
+    p.add_argument("--warmup", type=int, default=50, help="untimed steps before each measurement")
+    p.add_argument("--config", default="{}", help="JSON object of env options (default: the defaults)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    args = p.parse_args(argv)
+    config = json.loads(args.config)
+    if not isinstance(config, dict):
+        p.error("--config must be a JSON object")
+
+    _register()
+    results: list[dict[str, Any]] = []
+    if not args.no_single:
+        results.append(bench_single(config, args.duration, args.seed, args.warmup))
+    if not args.no_vec:
+        for n in args.num_envs:
+            results.append(bench_vec(config, n, args.duration, args.seed, max(1, args.warmup // 10)))
+    for r in results:
+        r["ratios"] = _ratios(r)
+
+    report = {
+        "benchmark": "env",
+        "config": config,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "load_avg": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        },
+        "peers": {
+            "f1tenth_env_steps_per_s_1car": F1TENTH_ENV_STEPS_1CAR,
+            "f1tenth_car_steps_per_s_2cars": F1TENTH_CAR_STEPS_2CARS,
+            "f1tenth_jax_env_steps_per_s_1car_128envs": F1TENTH_JAX_ENV_STEPS_1CAR_128ENVS,
+            "source": PEERS_SOURCE,
+        },
+        "results": results,
+    }
+    if args.json:
+        json.dump(report, sys.stdout, indent=2)
+        print()
+        return 0
+
+    m = report["machine"]
+    print(f"GripRace env throughput ({m['cpus']} CPUs, Python {m['python']}, load {m['load_avg']})")
+    print(f"config {json.dumps(config)}")
+    print(f"{'measurement':<32} {'envs':>5} {'cars':>4} {'env-steps/s':>12} {'car-steps/s':>12}"
+          f" {'µs/env-step':>11} {'sim s/s':>8} {'÷f1t 1car':>9} {'÷f1t 2car':>9}")
+    for r in results:
+        q = r["ratios"]
+        print(f"{r['what']:<32} {r['num_envs']:>5} {r['n_cars']:>4} {r['env_steps_per_s']:>12,.0f}"
+              f" {r['car_steps_per_s']:>12,.0f} {r['us_per_env_step']:>11.2f}"
+              f" {r['sim_seconds_per_wall_second']:>8.0f}"
+              f" {q['env_steps_vs_f1tenth_1car']:>8.2f}x {q['car_steps_vs_f1tenth_2cars']:>8.2f}x")
+    print(f"f1tenth_gym: {F1TENTH_ENV_STEPS_1CAR:,.0f} env-steps/s with 1 car, "
+          f"{F1TENTH_CAR_STEPS_2CARS:,.0f} car-steps/s with 2 cars; f1tenth_gym_jax (in-XLA, 128 envs): "
+          f"{F1TENTH_JAX_ENV_STEPS_1CAR_128ENVS:,.0f} env-steps/s ({PEERS_SOURCE})")
+    print("÷f1t 1car = our env-steps/s / theirs; ÷f1t 2car = our car-steps/s / theirs with 2 cars. "
+          "One GripRace env step is control_dt of driving (0.05 s by default, 5 world steps); "
+          "one f1tenth_gym step is 0.01 s.")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
