@@ -17,9 +17,10 @@ demo: $(PY)
 	$(PIP) install .
 	$(VENV)/bin/griprace demo --out out/gripmap.png
 
-## Editable install with the test extra, Rust tests, then the Python tests.
+## Editable install with the test extras (a dev-profile extension: it shares the compiled
+## dependencies with `cargo test`; `make demo` builds the release one), Rust tests, then pytest.
 test: $(PY)
-	$(PIP) install -e '.[test,human]'
+	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[test,human]'
 	cargo test --workspace
 	$(PY) -m pytest -q tests
 
