@@ -246,3 +246,14 @@ proptest! {
         }
     }
 }
+
+/// A point exactly abreast of the first node (the seam) on the right edge projects back to it:
+/// the tangential distance there is ±1e-15, and both segments at the node must accept it.
+#[test]
+fn frenet_round_trip_at_the_seam_on_the_edges() {
+    for t in [lvms(), yas(), bounds()].into_iter().flatten() {
+        for v in [0.0, 0.5, 1.0, -0.2, 1.2] {
+            round_trip(t, 0.0, v);
+        }
+    }
+}

@@ -26,6 +26,11 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// How far (in segments) the warm-started search walks before falling back to the global one.
 const LOCAL_WALK: usize = 64;
+
+/// A segment holds the root of the tangential distance when it changes sign over it, within this
+/// tolerance [m]: a point exactly abreast of a node gives ±1e-15 there, and without the tolerance
+/// both segments at the node (or, at the seam, the first and the last) could refuse it.
+const ROOT_TOL: f64 = 1e-9;
 /// A warm-started answer is accepted when it lies at most this far outside the track edges [m].
 const LOCAL_ACCEPT_OUTSIDE: f64 = 2.0;
 
@@ -122,7 +127,7 @@ impl Track {
                 let i = i as usize;
                 let fa = self.node_tangential(x, i);
                 let fb = self.node_tangential(x, i + 1);
-                if fa >= 0.0 && fb < 0.0 {
+                if fa >= -ROOT_TOL && fb < ROOT_TOL {
                     let cand = self.solve_segment(x, i, fa, fb);
                     if best.is_none_or(|b| cand.1 < b.1) {
                         best = Some(cand);
@@ -145,7 +150,7 @@ impl Track {
         let mut f_prev = self.node_tangential(x, 0);
         for i in 0..last {
             let f_next = self.node_tangential(x, i + 1);
-            if f_prev >= 0.0 && f_next < 0.0 {
+            if f_prev >= -ROOT_TOL && f_next < ROOT_TOL {
                 let cand = self.solve_segment(x, i, f_prev, f_next);
                 if best.is_none_or(|b| cand.1 < b.1) {
                     best = Some(cand);
@@ -168,7 +173,7 @@ impl Track {
         let mut fa = self.node_tangential(x, i);
         let mut fb = self.node_tangential(x, i + 1);
         for _ in 0..LOCAL_WALK {
-            if fa >= 0.0 && fb < 0.0 {
+            if fa >= -ROOT_TOL && fb < ROOT_TOL {
                 let (f, score) = self.solve_segment(x, i, fa, fb);
                 if score <= LOCAL_ACCEPT_OUTSIDE {
                     return f;
