@@ -50,17 +50,11 @@ fn main() {
         length: 4.88,
         width: 1.93,
     }];
-    let b = bench::time_cycles(
-        &mut p,
-        &map,
-        &ego,
-        &opp,
-        41,
-        10,
-        cfg.candidates(),
-        cfg.num_samples,
-    )
-    .unwrap();
+    let (nc, np) = (cfg.candidates(), cfg.num_samples);
+    let timed = |p: &mut Planner, m: &GripMap| {
+        bench::time_cycles(p, m, &ego, &opp, 41, 10, nc, np).unwrap()
+    };
+    let b = timed(&mut p, &map);
     let (a, b0) = (b.cycle_ms_with_gripmap, b.cycle_ms_without_gripmap);
     println!(
         "planner cycle ({} candidates × {} points, 1 opponent, one core): with GripMap {a:.3} ms, \
@@ -76,17 +70,7 @@ fn main() {
     // the exact test as without the map); the rest of the overhead is the belief's lower θ
     // putting more samples near the limits.
     let flat = GripMap::uniform(*map.grid(), 1.0).unwrap();
-    let m = bench::time_cycles(
-        &mut p,
-        &flat,
-        &ego,
-        &opp,
-        41,
-        10,
-        cfg.candidates(),
-        cfg.num_samples,
-    )
-    .unwrap();
+    let m = timed(&mut p, &flat);
     println!(
         "look-up mechanics (a θ ≡ 1 map on the same grid vs θ ≡ 1 without a map): {:.3} ms vs \
          {:.3} ms, {:+.2} %",

@@ -138,6 +138,33 @@ fn info_dict<'py>(py: Python<'py>, env: &RaceEnv, car: usize) -> PyResult<Bound<
     Ok(d)
 }
 
+/// What `step` returns to Python: (obs rows × d, reward, terminated, truncated).
+type StepArrays<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+/// The step buffers as numpy arrays.
+fn step_arrays<'py>(
+    py: Python<'py>,
+    obs: &[f32],
+    d: usize,
+    out: &[StepOutcome],
+) -> PyResult<StepArrays<'py>> {
+    let o = PyArray1::from_slice(py, obs).reshape([obs.len() / d, d])?;
+    let r: Vec<f64> = out.iter().map(|x| x.reward).collect();
+    let te: Vec<bool> = out.iter().map(|x| x.terminated).collect();
+    let tr: Vec<bool> = out.iter().map(|x| x.truncated).collect();
+    Ok((
+        o,
+        PyArray1::from_vec(py, r),
+        PyArray1::from_vec(py, te),
+        PyArray1::from_vec(py, tr),
+    ))
+}
+
 /// Draws `env` (cars, every agent's plan, a HUD for car 0) with `renderer`.
 fn draw<'py>(
     py: Python<'py>,
@@ -278,17 +305,11 @@ impl PyRaceEnv {
     }
 
     /// One step; returns (obs, reward, terminated, truncated).
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<StepArrays<'py>> {
         let nc = self.env.n_controlled();
         let a = self::actions(actions, nc)?;
         if (0..nc).all(|i| self.env.done(i)) {
@@ -299,17 +320,7 @@ impl PyRaceEnv {
         let (env, obs, out) = (&mut self.env, &mut self.obs, &mut self.out);
         py.detach(|| guard("RaceEnvCore.step", || env.step(&a, obs, out)))?
             .py()?;
-        let d = self.env.obs_dim();
-        let o = PyArray1::from_slice(py, &self.obs).reshape([nc, d])?;
-        let r: Vec<f64> = self.out.iter().map(|x| x.reward).collect();
-        let te: Vec<bool> = self.out.iter().map(|x| x.terminated).collect();
-        let tr: Vec<bool> = self.out.iter().map(|x| x.truncated).collect();
-        Ok((
-            o,
-            PyArray1::from_vec(py, r),
-            PyArray1::from_vec(py, te),
-            PyArray1::from_vec(py, tr),
-        ))
+        step_arrays(py, &self.obs, self.env.obs_dim(), &self.out)
     }
 
     /// The info of car `car` after the last step.
@@ -424,32 +435,17 @@ impl PyRaceEnvBatch {
     }
 
     /// One step of every env; returns (obs, reward, terminated, truncated).
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<StepArrays<'py>> {
         let (n, d) = (self.batch.len(), self.batch.env(0).obs_dim());
         let a = self::actions(actions, n)?;
         let (b, obs, out) = (&mut self.batch, &mut self.obs, &mut self.out);
         py.detach(|| guard("RaceEnvBatchCore.step", || b.step(&a, obs, out)))?
             .py()?;
-        let o = PyArray1::from_slice(py, &self.obs).reshape([n, d])?;
-        let r: Vec<f64> = self.out.iter().map(|x| x.reward).collect();
-        let te: Vec<bool> = self.out.iter().map(|x| x.terminated).collect();
-        let tr: Vec<bool> = self.out.iter().map(|x| x.truncated).collect();
-        Ok((
-            o,
-            PyArray1::from_vec(py, r),
-            PyArray1::from_vec(py, te),
-            PyArray1::from_vec(py, tr),
-        ))
+        step_arrays(py, &self.obs, d, &self.out)
     }
 
     /// Per-env arrays: time, theta_true, utilisation_true, laps, progress.
