@@ -583,6 +583,16 @@ pub struct RaceEnv {
     events: Vec<Event>,
     commands: Vec<Command>,
     held: Vec<Command>,
+    tally: Vec<Tally>,
+}
+
+/// What one env step accumulates for a controlled car over its world steps.
+#[derive(Debug, Clone, Copy, Default)]
+struct Tally {
+    overuse: f64,
+    off: f64,
+    contacts: u32,
+    spun: bool,
 }
 
 impl RaceEnv {
@@ -710,6 +720,7 @@ impl RaceEnv {
             events: Vec::new(),
             commands: vec![Command::Idle; n],
             held: vec![Command::Idle; n_controlled],
+            tally: Vec::with_capacity(n_controlled),
             cfg,
         })
     }
@@ -897,12 +908,11 @@ impl RaceEnv {
         }
         self.read_actions(actions)?;
         let nc = self.n_controlled;
-        let w = self.cfg.reward.clone();
         let dt = self.cfg.dt;
-        let mut overuse = vec![0.0; nc];
-        let mut off = vec![0.0; nc];
-        let mut contacts = vec![0u32; nc];
-        let mut spun = vec![false; nc];
+        // Per-step tallies of the controlled cars, in buffers kept across steps.
+        let mut acc = std::mem::take(&mut self.tally);
+        acc.clear();
+        acc.resize(nc, Tally::default());
         self.events.clear();
         for _ in 0..self.substeps {
             let held = &self.held;
@@ -916,18 +926,18 @@ impl RaceEnv {
                 },
                 &mut self.commands,
             )?;
-            for i in 0..nc {
+            for (i, a) in acc.iter_mut().enumerate() {
                 let sig = self.world.car(i).signals();
-                overuse[i] += (sig.utilisation_true - 1.0).max(0.0) * dt;
+                a.overuse += (sig.utilisation_true - 1.0).max(0.0) * dt;
                 if self.world.off_track(i) {
-                    off[i] += dt;
+                    a.off += dt;
                 }
             }
             for e in self.world.events() {
                 if e.car < nc {
                     match e.kind {
-                        EventKind::Collision { .. } => contacts[e.car] += 1,
-                        EventKind::Spin => spun[e.car] = true,
+                        EventKind::Collision { .. } => acc[e.car].contacts += 1,
+                        EventKind::Spin => acc[e.car].spun = true,
                         _ => {}
                     }
                 }
@@ -940,12 +950,13 @@ impl RaceEnv {
         let time_up = self.world.time() >= self.cfg.max_time - 1e-9;
         for i in 0..nc {
             let d = self.world.race().distance(i);
+            let (w, a) = (&self.cfg.reward, acc[i]);
             let terms = RewardTerms {
                 progress: w.progress * (d - self.last_distance[i]),
-                grip_overuse: -w.grip_overuse * overuse[i],
-                off_track: -w.off_track * off[i],
-                contact: -w.contact * contacts[i] as f64,
-                spin: if spun[i] { -w.spin } else { 0.0 },
+                grip_overuse: -w.grip_overuse * a.overuse,
+                off_track: -w.off_track * a.off,
+                contact: -w.contact * a.contacts as f64,
+                spin: if a.spun { -w.spin } else { 0.0 },
             };
             self.last_distance[i] = d;
             let reward = if self.done[i] {
@@ -955,8 +966,8 @@ impl RaceEnv {
             };
             let car_spun = self.world.car(i).spun();
             let terminated = (self.cfg.terminate_on_spin && car_spun)
-                || (self.cfg.terminate_on_contact && contacts[i] > 0)
-                || (self.cfg.terminate_off_track && off[i] > 0.0);
+                || (self.cfg.terminate_on_contact && a.contacts > 0)
+                || (self.cfg.terminate_off_track && a.off > 0.0);
             let laps_done = self.cfg.max_laps > 0 && self.world.race().laps(i) >= self.cfg.max_laps;
             let truncated = !terminated && (time_up || laps_done);
             out[i] = StepOutcome {
@@ -967,6 +978,7 @@ impl RaceEnv {
             self.terms[i] = terms;
             self.done[i] |= terminated || truncated;
         }
+        self.tally = acc;
         self.write_obs(obs)
     }
 }
