@@ -1,14 +1,23 @@
 #!/usr/bin/env python3
 """Throughput of the GripRace Python fronts, against f1tenth_gym's measured figures.
 
-Three measurements, rendering off, random actions from a seeded numpy generator:
+Two kinds of measurement, rendering off:
 
 1. ``env.step`` of ``gymnasium.make("GripRace-v0")`` with every default wrapper
    (OrderEnforcing, PassiveEnvChecker). Only the ``step`` calls are timed: resets (after an
-   episode ends) and drawing the actions are excluded.
+   episode ends) and computing the actions are excluded.
 2. ``gymnasium.make_vec("GripRace-v0", num_envs=N)`` (the Rust-batched ``GripRaceVecEnv``) for
    each N of ``--num-envs`` (64 and 1024 by default). The autoresets happen inside ``step`` and
-   are included, as they are for anyone training on it.
+   are included, as they are for anyone training on it; the policy is again excluded.
+
+The actions come from ``--policy``:
+
+- ``driver`` (default): a lane-keeping driver on the observation (curvature feed-forward,
+  proportional feedback on the lateral offset and heading, a speed target), so the cars lap as
+  f1tenth_gym's pure-pursuit drivers did in its measurement (peers.md §2.2);
+- ``random``: uniform actions in [-1, 1] from a seeded generator. Half of them brake, so the car
+  soon crawls or stands, the regime where the Pacejka car needs its finest sub-steps (the
+  wheel-speed mode is stiff at low speed): the slow case, not the typical one.
 
 Each figure is given as env-steps/s (one env step = ``control_dt`` of simulated driving, 0.05 s
 by default) and car-steps/s = env-steps/s × ``n_cars`` (every car of the race is simulated:
@@ -29,9 +38,10 @@ import os
 import platform
 import sys
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 # f1tenth_gym (branch v1.0.0, 1 or 2 agents, rk4 / st model, 1080-beam lidar, env.step called
 # from Python, rendering off), medians of 5 runs on the project's 2-vCPU dev VM. Source:
@@ -43,6 +53,11 @@ F1TENTH_CAR_STEPS_2CARS = 1161.0
 # f1tenth_gym_jax, 1 car, 128 envs under jax.vmap with lax.scan rollouts inside XLA (no Python per
 # step), same VM: peers.md section 2.2b. Only for context: not the same kind of measurement.
 F1TENTH_JAX_ENV_STEPS_1CAR_128ENVS = 29961.0
+# The driver policy: the Dallara AV21's wheelbase [m] and steering limit δ_max [rad]
+# (vehicle-dynamics.md §1, griprace's default single-track car), and its speed target [m/s].
+DRIVER_WHEELBASE = 2.971
+DRIVER_DELTA_MAX = 0.43
+DRIVER_SPEED = 55.0
 PEERS_SOURCE = "shared/docs/peers.md §2.2 (f1tenth_gym v1.0.0) and §2.2b (f1tenth_gym_jax)"
 
 
@@ -53,43 +68,72 @@ def _register() -> None:
     register_envs()  # idempotent; works before __init__ calls it too
 
 
-def bench_single(config: dict[str, Any], duration: float, seed: int, warmup: int) -> dict[str, Any]:
+Policy = Callable[[npt.NDArray[np.float32]], npt.NDArray[np.float32]]
+
+
+def make_policy(kind: str, obs_names: Sequence[str], action_mode: str, shape: tuple[int, ...], seed: int) -> Policy:
+    """The actions for observations ``obs`` (one row per env): ``random`` or ``driver``."""
+    if kind == "random":
+        rng = np.random.default_rng(seed)
+        return lambda obs: rng.uniform(-1.0, 1.0, shape).astype(np.float32)
+    if action_mode not in ("actuator", "accel"):
+        raise SystemExit(f"--policy driver needs action_mode actuator or accel, not {action_mode!r}")
+    ix = {k: i for i, k in enumerate(obs_names)}
+    cols = [ix[k] for k in ("ego.n", "ego.heading", "ego.curvature", "ego.speed")]
+
+    def driver(obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        o = np.atleast_2d(obs)[:, cols].astype(np.float64)
+        n, h, k, v = o[:, 0], o[:, 1], o[:, 2], o[:, 3]
+        if action_mode == "actuator":
+            # Steering angle: wheelbase × curvature plus offset and heading feedback, over δ_max.
+            a = np.stack([(DRIVER_WHEELBASE * k - 0.02 * n - 0.8 * h) / DRIVER_DELTA_MAX,
+                          0.2 * (DRIVER_SPEED - v)], axis=1)
+        else:
+            # [a_x, a_y] over accel_scale (15 m/s²): a speed target; v²κ plus feedback.
+            a = np.stack([0.02 * (DRIVER_SPEED - v), (v * v * k - 0.5 * n - 1.0 * h * v) / 15.0], axis=1)
+        return np.clip(a, -1.0, 1.0).astype(np.float32).reshape(shape)
+
+    return driver
+
+
+def bench_single(config: dict[str, Any], policy: str, duration: float, seed: int, warmup: int) -> dict[str, Any]:
     import gymnasium
 
     env = gymnasium.make("GripRace-v0", **config)
-    cfg = env.unwrapped.config
+    u = env.unwrapped
+    cfg = u.config
     n_cars, control_dt = int(cfg["n_cars"]), float(cfg["control_dt"])
-    rng = np.random.default_rng(seed)
-    block = 4096
-    actions = rng.uniform(-1.0, 1.0, (block, 2)).astype(np.float32)
-    env.reset(seed=seed)
+    act = make_policy(policy, u.obs_names, cfg["action_mode"], env.action_space.shape, seed)
+    obs, _ = env.reset(seed=seed)
     for i in range(warmup):
-        _, _, terminated, truncated, _ = env.step(actions[i % block])
+        obs, _, terminated, truncated, _ = env.step(act(obs))
         if terminated or truncated:
-            env.reset()
-    steps, resets, timed = 0, 0, 0.0
+            obs, _ = env.reset()
+    steps, resets, laps, timed = 0, 0, 0, 0.0
     clock = time.perf_counter
     start = clock()
     while clock() - start < duration:
         for i in range(256):
-            a = actions[(steps + i) % block]
+            a = act(obs)
             t0 = clock()
-            _, _, terminated, truncated, _ = env.step(a)
+            obs, _, terminated, truncated, info = env.step(a)
             timed += clock() - t0
             if terminated or truncated:
-                env.reset()
+                laps += int(info["laps"])
+                obs, _ = env.reset()
                 resets += 1
         steps += 256
-        if steps % block == 0:
-            actions = rng.uniform(-1.0, 1.0, (block, 2)).astype(np.float32)
+    laps += int(info["laps"])
     env.close()
     eps = steps / timed
     return {
         "what": "gymnasium.make env.step",
         "num_envs": 1,
         "n_cars": n_cars,
+        "policy": policy,
         "steps": steps,
         "resets": resets,
+        "laps": laps,
         "seconds": timed,
         "env_steps_per_s": eps,
         "car_steps_per_s": eps * n_cars,
@@ -98,36 +142,34 @@ def bench_single(config: dict[str, Any], duration: float, seed: int, warmup: int
     }
 
 
-def bench_vec(config: dict[str, Any], num_envs: int, duration: float, seed: int, warmup: int) -> dict[str, Any]:
+def bench_vec(config: dict[str, Any], policy: str, num_envs: int, duration: float, seed: int,
+              warmup: int) -> dict[str, Any]:
     import gymnasium
 
     envs = gymnasium.make_vec("GripRace-v0", num_envs=num_envs, **config)
     cfg = envs.config
     n_cars, control_dt = int(cfg["n_cars"]), float(cfg["control_dt"])
-    rng = np.random.default_rng(seed)
-    block = 64
-    actions = rng.uniform(-1.0, 1.0, (block, num_envs, 2)).astype(np.float32)
-    envs.reset(seed=seed)
-    for i in range(warmup):
-        envs.step(actions[i % block])
+    act = make_policy(policy, envs.obs_names, cfg["action_mode"], envs.action_space.shape, seed)
+    obs, _ = envs.reset(seed=seed)
+    for _ in range(warmup):
+        obs, *_ = envs.step(act(obs))
     steps, timed, ends = 0, 0.0, 0
     clock = time.perf_counter
     start = clock()
     while clock() - start < duration:
-        a = actions[steps % block]
+        a = act(obs)
         t0 = clock()
-        _, _, terminated, truncated, _ = envs.step(a)
+        obs, _, terminated, truncated, _ = envs.step(a)
         timed += clock() - t0
         ends += int(np.count_nonzero(terminated | truncated))
         steps += 1
-        if steps % block == 0:
-            actions = rng.uniform(-1.0, 1.0, (block, num_envs, 2)).astype(np.float32)
     envs.close()
     eps = steps * num_envs / timed
     return {
         "what": "gymnasium.make_vec step",
         "num_envs": num_envs,
         "n_cars": n_cars,
+        "policy": policy,
         "steps": steps,
         "episodes_ended": ends,
         "seconds": timed,
@@ -166,6 +208,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--no-single", action="store_true", help="skip the single-env measurement")
     p.add_argument("--no-vec", action="store_true", help="skip the vector measurements")
     p.add_argument("--seed", type=int, default=0, help="seed of the env and of the random actions")
+    p.add_argument("--policy", choices=("driver", "random"), default="driver",
+                   help="driver: a lane-keeping driver that laps (default); random: uniform actions")
     p.add_argument("--warmup", type=int, default=50, help="untimed steps before each measurement")
     p.add_argument("--config", default="{}", help="JSON object of env options (default: the defaults)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -177,16 +221,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     _register()
     results: list[dict[str, Any]] = []
     if not args.no_single:
-        results.append(bench_single(config, args.duration, args.seed, args.warmup))
+        results.append(bench_single(config, args.policy, args.duration, args.seed, args.warmup))
     if not args.no_vec:
         for n in args.num_envs:
-            results.append(bench_vec(config, n, args.duration, args.seed, max(1, args.warmup // 10)))
+            results.append(bench_vec(config, args.policy, n, args.duration, args.seed, max(1, args.warmup // 10)))
     for r in results:
         r["ratios"] = _ratios(r)
 
     report = {
         "benchmark": "env",
         "config": config,
+        "policy": args.policy,
         "machine": {
             "cpus": os.cpu_count(),
             "python": platform.python_version(),
@@ -208,7 +253,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     m = report["machine"]
     print(f"GripRace env throughput ({m['cpus']} CPUs, Python {m['python']}, load {m['load_avg']})")
-    print(f"config {json.dumps(config)}")
+    print(f"config {json.dumps(config)}, policy {args.policy}")
     print(f"{'measurement':<32} {'envs':>5} {'cars':>4} {'env-steps/s':>12} {'car-steps/s':>12}"
           f" {'µs/env-step':>11} {'sim s/s':>8} {'÷f1t 1car':>9} {'÷f1t 2car':>9}")
     for r in results:

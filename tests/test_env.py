@@ -384,6 +384,35 @@ def test_bad_actions(env, action, match):
     assert np.all(np.isfinite(obs))
 
 
+def test_step_accepts_any_float_array_alike_with_the_same_result():
+    """float32, float64 (read without a copy) and a plain list give bit-identical steps; the
+    shape error names the received shape."""
+    outs = []
+    for action in (np.array([0.1, 0.4], np.float32), np.array([0.1, 0.4], np.float32).astype(np.float64),
+                   [float(np.float32(0.1)), float(np.float32(0.4))]):
+        e = gymnasium.make("GripRace-v0", n_cars=1)
+        e.reset(seed=3)
+        outs.append([e.step(action) for _ in range(3)])
+        e.close()
+    for other in outs[1:]:
+        for (o0, r0, te0, tr0, i0), (o1, r1, te1, tr1, i1) in zip(outs[0], other):
+            assert np.array_equal(o0, o1) and r0 == r1 and (te0, tr0) == (te1, tr1) and i0 == i1
+    e = gymnasium.make("GripRace-v0", n_cars=1)
+    e.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(2,\), got \(3,\)"):
+        e.step(np.zeros(3))
+    with pytest.raises(ValueError, match=r"got \(1, 2\)"):
+        e.step([[0.0, 0.0]])
+    e.close()
+
+
+def test_step1_is_for_one_controlled_car():
+    core = griprace._core.RaceEnvCore(griprace.env.config_to_json({"n_cars": 2}), 2)
+    core.reset(0)
+    with pytest.raises(ValueError, match="n_controlled = 2"):
+        core.step1(np.zeros(2))
+
+
 @pytest.mark.parametrize(
     ("config", "exc", "match"),
     [

@@ -8,6 +8,7 @@
 use std::time::Instant;
 
 use griprace_agents::env::{EnvConfig, RaceEnv, RaceEnvBatch, StepOutcome};
+use griprace_env_core::world::Car;
 
 const F1TENTH_ENV_STEPS: f64 = 3600.0;
 
@@ -31,6 +32,61 @@ fn single(name: &str, cfg: EnvConfig, steps: usize) {
         "{name}: {rate:.0} env-steps/s ({:.0} car-steps/s), {:.1}× f1tenth_gym's ≈ 3.6 k",
         rate * env.world().n_cars() as f64,
         rate / F1TENTH_ENV_STEPS
+    );
+}
+
+/// The lone Pacejka ego at f1tenth_gym's step (control_dt = dt = 0.01 s) under a lane-keeping
+/// driver that laps (curvature feed-forward, offset and heading feedback, 55 m/s target, as
+/// `scripts/bench_env.py --policy driver`): env-steps/s and the car's RK4 sub-step histogram.
+fn driver(steps: usize) {
+    let cfg = EnvConfig {
+        n_cars: 1,
+        control_dt: 0.01,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg, 1).unwrap();
+    let col = |name: &str| env.obs_names().iter().position(|k| k == name).unwrap();
+    let (i_n, i_h, i_k, i_v) = (
+        col("ego.n"),
+        col("ego.heading"),
+        col("ego.curvature"),
+        col("ego.speed"),
+    );
+    let mut obs = vec![0.0; env.obs_dim()];
+    let mut out = [StepOutcome::default()];
+    env.reset(Some(1), &mut obs).unwrap();
+    let mut hist = [0usize; 21];
+    let (mut timed, mut laps) = (0.0, 0);
+    for _ in 0..steps {
+        if env.done(0) {
+            laps += env.world().race().laps(0);
+            env.reset(None, &mut obs).unwrap();
+        }
+        let (n, h, k, v) = (obs[i_n], obs[i_h], obs[i_k], obs[i_v]);
+        let a = [
+            ((2.971 * k - 0.02 * n - 0.8 * h) / 0.43).clamp(-1.0, 1.0) as f64,
+            (0.2 * (55.0 - v)).clamp(-1.0, 1.0) as f64,
+        ];
+        let t0 = Instant::now();
+        env.step(&a, &mut obs, &mut out).unwrap();
+        timed += t0.elapsed().as_secs_f64();
+        if let Car::SingleTrack(c) = env.world().car(0) {
+            hist[c.last_substeps().min(20)] += 1;
+        }
+    }
+    laps += env.world().race().laps(0);
+    let rate = steps as f64 / timed;
+    let bins: Vec<String> = hist
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c > 0)
+        .map(|(k, c)| format!("{k}: {:.1} %", 100.0 * *c as f64 / steps as f64))
+        .collect();
+    println!(
+        "lone Pacejka ego, control_dt 0.01, lapping driver: {rate:.0} env-steps/s ({:.2} µs), {:.1}× f1tenth_gym; {laps} laps; sub-steps [{}]",
+        1e6 / rate,
+        rate / F1TENTH_ENV_STEPS,
+        bins.join(", ")
     );
 }
 
@@ -78,6 +134,7 @@ fn main() {
         },
         20_000,
     );
+    driver(40_000);
     batch(64, 300);
     batch(1024, 30);
 }

@@ -10,3 +10,4 @@ pub mod control;
 pub mod env;
 pub mod planner;
 pub mod raceline;
+pub mod scenario;

@@ -3,9 +3,11 @@
 //! arrays as numpy, errors leave as Python exceptions.
 
 use numpy::{
-    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods,
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyRuntimeError;
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -58,12 +60,49 @@ fn actions(a: &Bound<'_, PyAny>, rows: usize) -> PyResult<Vec<f64>> {
     Ok(arr.as_array().iter().copied().collect())
 }
 
+/// One action of two floats: a float64 or float32 numpy vector is read directly, anything else
+/// goes through `numpy.asarray`; the shape must be `(2,)`.
+fn action1(a: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+    let shape_err = |sh: &[usize]| {
+        let dims: Vec<String> = sh.iter().map(|d| d.to_string()).collect();
+        let tuple = if dims.len() == 1 {
+            format!("({},)", dims[0])
+        } else {
+            format!("({})", dims.join(", "))
+        };
+        value_error(format!("action must have shape (2,), got {tuple}"))
+    };
+    if let Ok(x) = a.extract::<PyReadonlyArray1<'_, f64>>() {
+        return match x.as_slice() {
+            Ok(&[a0, a1]) => Ok([a0, a1]),
+            _ if x.shape() != [2] => Err(shape_err(x.shape())),
+            _ => Ok([x.as_array()[0], x.as_array()[1]]),
+        };
+    }
+    if let Ok(x) = a.extract::<PyReadonlyArray1<'_, f32>>() {
+        if x.shape() != [2] {
+            return Err(shape_err(x.shape()));
+        }
+        let v = x.as_array();
+        return Ok([f64::from(v[0]), f64::from(v[1])]);
+    }
+    let np = a.py().import("numpy")?;
+    let f = np.call_method1("asarray", (a, "float64"))?;
+    let sh: Vec<usize> = f.getattr("shape")?.extract()?;
+    if sh != [2] {
+        return Err(shape_err(&sh));
+    }
+    let x: PyReadonlyArray1<'_, f64> = f.extract()?;
+    let v = x.as_array();
+    Ok([v[0], v[1]])
+}
+
 fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("time", e.t)?;
-    d.set_item("car", e.car)?;
-    d.set_item("s", e.s)?;
-    d.set_item("n", e.n)?;
+    d.set_item(intern!(py, "time"), e.t)?;
+    d.set_item(intern!(py, "car"), e.car)?;
+    d.set_item(intern!(py, "s"), e.s)?;
+    d.set_item(intern!(py, "n"), e.n)?;
     let kind = match e.kind {
         EventKind::SlideStart => "slide_start",
         EventKind::SlideEnd => "slide_end",
@@ -72,28 +111,28 @@ fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
             other,
             closing_speed,
         } => {
-            d.set_item("other", other)?;
-            d.set_item("closing_speed", closing_speed)?;
+            d.set_item(intern!(py, "other"), other)?;
+            d.set_item(intern!(py, "closing_speed"), closing_speed)?;
             "collision"
         }
         EventKind::OffTrack { left } => {
-            d.set_item("left", left)?;
+            d.set_item(intern!(py, "left"), left)?;
             "off_track"
         }
         EventKind::BackOnTrack => "back_on_track",
         EventKind::Lap { lap, time } => {
-            d.set_item("lap", lap)?;
-            d.set_item("lap_time", time)?;
+            d.set_item(intern!(py, "lap"), lap)?;
+            d.set_item(intern!(py, "lap_time"), time)?;
             "lap"
         }
         EventKind::Sector { sector, time } => {
-            d.set_item("sector", sector)?;
-            d.set_item("sector_time", time)?;
+            d.set_item(intern!(py, "sector"), sector)?;
+            d.set_item(intern!(py, "sector_time"), time)?;
             "sector"
         }
         EventKind::Finished => "finished",
     };
-    d.set_item("kind", kind)?;
+    d.set_item(intern!(py, "kind"), kind)?;
     Ok(d)
 }
 
@@ -108,33 +147,33 @@ fn info_dict<'py>(py: Python<'py>, env: &RaceEnv, car: usize) -> PyResult<Bound<
     let sig = w.car(car).signals();
     let race = w.race();
     let d = PyDict::new(py);
-    d.set_item("time", w.time())?;
-    d.set_item("theta_true", sig.theta_true)?;
-    d.set_item("theta_belief", sig.theta_belief)?;
-    d.set_item("utilisation_true", sig.utilisation_true)?;
-    d.set_item("utilisation_belief", sig.utilisation_belief)?;
-    d.set_item("sliding", sig.sliding)?;
-    d.set_item("spun", w.car(car).spun())?;
-    d.set_item("off_track", w.off_track(car))?;
-    d.set_item("speed", sig.speed)?;
-    d.set_item("laps", race.laps(car))?;
-    d.set_item("lap_times", race.lap_times(car).to_vec())?;
-    d.set_item("progress", race.distance(car))?;
+    d.set_item(intern!(py, "time"), w.time())?;
+    d.set_item(intern!(py, "theta_true"), sig.theta_true)?;
+    d.set_item(intern!(py, "theta_belief"), sig.theta_belief)?;
+    d.set_item(intern!(py, "utilisation_true"), sig.utilisation_true)?;
+    d.set_item(intern!(py, "utilisation_belief"), sig.utilisation_belief)?;
+    d.set_item(intern!(py, "sliding"), sig.sliding)?;
+    d.set_item(intern!(py, "spun"), w.car(car).spun())?;
+    d.set_item(intern!(py, "off_track"), w.off_track(car))?;
+    d.set_item(intern!(py, "speed"), sig.speed)?;
+    d.set_item(intern!(py, "laps"), race.laps(car))?;
+    d.set_item(intern!(py, "lap_times"), race.lap_times(car).to_vec())?;
+    d.set_item(intern!(py, "progress"), race.distance(car))?;
     let pos = race.order().iter().position(|&i| i == car).unwrap_or(0) + 1;
-    d.set_item("position", pos)?;
+    d.set_item(intern!(py, "position"), pos)?;
     let ev = PyList::empty(py);
     for e in env.events().iter().filter(|e| e.car == car) {
         ev.append(event_dict(py, e)?)?;
     }
-    d.set_item("events", ev)?;
+    d.set_item(intern!(py, "events"), ev)?;
     let t = env.reward_terms(car);
     let r = PyDict::new(py);
-    r.set_item("progress", t.progress)?;
-    r.set_item("grip_overuse", t.grip_overuse)?;
-    r.set_item("off_track", t.off_track)?;
-    r.set_item("contact", t.contact)?;
-    r.set_item("spin", t.spin)?;
-    d.set_item("reward_terms", r)?;
+    r.set_item(intern!(py, "progress"), t.progress)?;
+    r.set_item(intern!(py, "grip_overuse"), t.grip_overuse)?;
+    r.set_item(intern!(py, "off_track"), t.off_track)?;
+    r.set_item(intern!(py, "contact"), t.contact)?;
+    r.set_item(intern!(py, "spin"), t.spin)?;
+    d.set_item(intern!(py, "reward_terms"), r)?;
     Ok(d)
 }
 
@@ -321,6 +360,45 @@ impl PyRaceEnv {
         py.detach(|| guard("RaceEnvCore.step", || env.step(&a, obs, out)))?
             .py()?;
         step_arrays(py, &self.obs, self.env.obs_dim(), &self.out)
+    }
+
+    /// One step of a one-car env (`n_controlled == 1`): the whole Gymnasium tuple
+    /// `(obs (obs_dim,), reward, terminated, truncated, info)` in one call. `action` is any
+    /// float array or sequence of shape `(2,)`.
+    fn step1<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f32>>,
+        f64,
+        bool,
+        bool,
+        Bound<'py, PyDict>,
+    )> {
+        if self.env.n_controlled() != 1 {
+            return Err(value_error(format!(
+                "step1 is for one controlled car; this env has n_controlled = {} (use step)",
+                self.env.n_controlled()
+            )));
+        }
+        let a = action1(action)?;
+        if self.env.done(0) {
+            return Err(PyRuntimeError::new_err(
+                "the episode has ended (or reset was never called): call reset before step",
+            ));
+        }
+        let (env, obs, out) = (&mut self.env, &mut self.obs, &mut self.out);
+        py.detach(|| guard("RaceEnvCore.step1", || env.step(&a, obs, out)))?
+            .py()?;
+        let o = self.out[0];
+        Ok((
+            PyArray1::from_slice(py, &self.obs),
+            o.reward,
+            o.terminated,
+            o.truncated,
+            info_dict(py, &self.env, 0)?,
+        ))
     }
 
     /// The info of car `car` after the last step.

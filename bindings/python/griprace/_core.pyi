@@ -429,6 +429,13 @@ class RaceEnvCore:
         (n_controlled,) bool, truncated (n_controlled,) bool)``; a car already done gets
         reward 0 and False/False. Stepping after every controlled car is done raises
         (``RuntimeError``: call ``reset``)."""
+    def step1(
+        self, action: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """One step of a one-car env (``n_controlled == 1``, else ``ValueError``), the whole
+        Gymnasium tuple in one call: ``(obs (obs_dim,) float32, reward, terminated, truncated,
+        info(0))``. ``action`` has shape ``(2,)`` (a float32/float64 array is read without a
+        copy); the checks and errors are those of ``step``."""
     def info(self, car: int) -> dict[str, Any]:
         """Info of car ``car`` after the last step: ``time``, ``theta_true``, ``theta_belief``,
         ``utilisation_true``, ``utilisation_belief``, ``sliding``, ``spun``, ``off_track``, ``speed``,

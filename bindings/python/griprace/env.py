@@ -346,7 +346,6 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
             dtype=np.float32,
         )
         self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(self.core.action_dim,), dtype=np.float32)
-        self._act_shape = (1, self.core.action_dim)
         self._first_reset = True
         self._window: PygameWindow | None = None
         if render_mode == "human":
@@ -379,11 +378,10 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
         return obs[0], self.core.info(0)
 
     def step(self, action: ActArray) -> tuple[ObsArray, SupportsFloat, bool, bool, dict[str, Any]]:
-        a = as_actions(action, self.action_space.shape).reshape(self._act_shape)
-        obs, reward, terminated, truncated = self.core.step(a)
+        out = self.core.step1(action)  # shape, NaN and range checks are the core's
         if self._window is not None:
             self._window.show(self.core.render(*self._size))
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self.core.info(0)
+        return out
 
     def render(self) -> Frame | None:
         """The current frame for ``"rgb_array"`` (``(render_height, render_width, 3)`` uint8);

@@ -120,6 +120,20 @@ impl Track {
     /// A spatial hash of the segments ([`SegmentHash`]) limits the search to the segments within
     /// reach of X; when none of them holds X within 2 m of the ribbon, every segment is searched
     /// (the answer is the same either way, see [`SegmentHash`]).
+    ///
+    /// The candidates are the feet of X: the s where the normal plane (perpendicular to the 3D
+    /// tangent t) holds X and f = (X − p(s))·t(s) falls through zero, i.e. the nearest points of
+    /// the reference line (f rising through zero marks a farthest point). X can have several:
+    /// on the inside of a corner beyond the local radius of curvature (|n|·κ ≥ 1, where the
+    /// normals cross and the s that X was built from is a farthest point), or where the line
+    /// curves harder nearby. `to_world(s, n)` → `to_frenet` then returns the foot nearest to the
+    /// ribbon, which need not be s: the round trip is the identity only where X has a single
+    /// foot within reach (tested on that domain in `tests/track_data.rs`). Only node values are
+    /// tested, so two roots inside one segment are not seen. That needs X within millimetres
+    /// of the segment's centre of curvature: with the straight chord and the linearly turning
+    /// tangent, f there is a cubic within about R·Δθ³/60 of zero over the whole segment (R the
+    /// radius, Δθ the segment's turn: 0.2 mm on Yas Marina's tightest corner), so every s of
+    /// the segment is a foot to that precision and the other feet are as good an answer.
     pub fn to_frenet(&self, x: [f64; 3]) -> Frenet {
         if let Some(cands) = self.hash.candidates(x) {
             let mut best: Option<(Frenet, f64)> = None;
@@ -167,6 +181,10 @@ impl Track {
     /// World → Frenet warm-started from `s_guess` (e.g. the car's last s): walks along the
     /// reference line from the guess and falls back to [`Track::to_frenet`] when the local
     /// answer is not on (or within 2 m of) the track.
+    ///
+    /// The first foot met is taken when it is within 2 m of the ribbon, so where X has several
+    /// such feet (see [`Track::to_frenet`]) the answer can differ from the global one; where X
+    /// has one foot within reach and the walk reaches it, both agree.
     pub fn to_frenet_near(&self, x: [f64; 3], s_guess: f64) -> Frenet {
         let last = self.n_segments();
         let (mut i, _) = self.locate(self.wrap_s(s_guess));

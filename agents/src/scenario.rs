@@ -1,0 +1,786 @@
+//! Scenarios: declarative, versioned race set-ups read from TOML, run by planner agents, and
+//! the metrics they report.
+//!
+//! A scenario names a track, the ground-truth GripMap, the cars (model, start, the lateral
+//! offset of their racing line, their planner options) and one or more *runs*. A run gives
+//! some cars a belief map (`"truth"`, `"none"` for the reference's no-GripMap planner, or a
+//! map spec); everything else stays the same, so two runs differ only in what the planners
+//! believe. Every car is driven by a [`PlannerAgent`] (sampling planner + tracker) on the
+//! world's ground truth; the Pacejka car slides and spins when its plan asks for more grip
+//! than the road has.
+//!
+//! ```toml
+//! name = "lvms-outside-pass"
+//! version = 1
+//! track = "lvms_oval"          # a built-in name, a file (relative to the scenario file), or
+//!                              # "data:<path>" under $GRIPRACE_DATA
+//! duration = 12.0              # simulated seconds
+//! [truth]                      # an env MapSpec: uniform | plateau | random_field | file, zones
+//! kind = "uniform"
+//! theta = 1.0
+//! [[car]]
+//! name = "ego"
+//! model = "single_track"       # or "point_mass"
+//! start = { s = 1300.0, n = 2.0, speed = 76.0 }
+//! line_offset = 2.0            # its racing line: this far left of the centre line [m]
+//! planner = { v_max = 78.0 }   # any PlannerConfig key
+//! [[run]]
+//! name = "uniform"
+//! beliefs = { ego = "none" }
+//! [metrics]
+//! ego = "ego"
+//! turn = [1480.0, 2100.0]      # entry speed at the first, lateral position between both
+//! ```
+//!
+//! A run is deterministic: the same scenario and run give the same numbers, bit for bit.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use griprace_env_core::error::{Error, Result};
+use griprace_env_core::gg::{Edge, GgLookup, GgTables};
+use griprace_env_core::gripmap::{GripMap, RefLine};
+use griprace_env_core::track::Track;
+use griprace_env_core::vehicle::VehicleParams;
+use griprace_env_core::world::start::{Placement, StartConfig};
+use griprace_env_core::world::{CarSpec, Command, EventKind, World, WorldConfig};
+
+use crate::agent::{AgentConfig, PlannerAgent, step_agents};
+use crate::env::{MapSpec, av21_tables, load_track};
+use crate::planner::{PlannerConfig, RacingLine};
+use crate::raceline::{RacelineOptions, speed_profile};
+
+/// The scenario format version this build reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+fn default_dt() -> f64 {
+    0.01
+}
+fn default_period() -> f64 {
+    0.1
+}
+fn default_model() -> String {
+    "single_track".into()
+}
+fn default_log_every() -> usize {
+    5
+}
+
+/// A scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Its name (the file's stem for shipped scenarios).
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// Format version ([`FORMAT_VERSION`]).
+    pub version: u32,
+    /// A built-in track name, a track file (relative paths: to the scenario file), or
+    /// `data:<path>` under the data directory (`$GRIPRACE_DATA`).
+    pub track: String,
+    /// World step [s] (0.01).
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Seed of the world (0).
+    #[serde(default)]
+    pub seed: u64,
+    /// The ground-truth GripMap (the env's map spec; its reference line is the centre line).
+    pub truth: MapSpec,
+    /// The cars, in order (the first is the ego unless `metrics.ego` says otherwise).
+    #[serde(rename = "car")]
+    pub cars: Vec<CarDef>,
+    /// The runs: what the planners believe in each.
+    #[serde(rename = "run")]
+    pub runs: Vec<RunDef>,
+    /// What to measure.
+    #[serde(default)]
+    pub metrics: MetricsDef,
+    /// World steps between two rows of the logs (5).
+    #[serde(default = "default_log_every")]
+    pub log_every: usize,
+}
+
+/// Where a car starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartDef {
+    /// Arc length [m].
+    pub s: f64,
+    /// Lateral offset [m] (positive left).
+    pub n: f64,
+    /// Speed [m/s].
+    pub speed: f64,
+}
+
+/// One car of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CarDef {
+    /// Its name (unique).
+    pub name: String,
+    /// "single_track" (the Pacejka car, the default) or "point_mass".
+    #[serde(default = "default_model")]
+    pub model: String,
+    /// Start state.
+    pub start: StartDef,
+    /// Lateral offset of its racing line from the centre line [m] (0).
+    #[serde(default)]
+    pub line_offset: f64,
+    /// Planner options (the reference's by default); `v_max` also caps its racing line.
+    #[serde(default)]
+    pub planner: PlannerConfig,
+    /// Planning period [s] (0.1).
+    #[serde(default = "default_period")]
+    pub period: f64,
+    /// Its belief when a run does not name one (default `"truth"`).
+    #[serde(default)]
+    pub belief: Option<BeliefDef>,
+}
+
+/// What a car's planner believes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum BeliefDef {
+    /// `"truth"` (the ground-truth map) or `"none"` (no GripMap: θ = 1 everywhere, the
+    /// reference planner).
+    Named(String),
+    /// A map of its own.
+    Map(MapSpec),
+}
+
+/// One run of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunDef {
+    /// Its name (unique; the `belief` of the results).
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// Beliefs by car name (cars not named keep their own).
+    #[serde(default)]
+    pub beliefs: BTreeMap<String, BeliefDef>,
+}
+
+/// What a scenario measures.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsDef {
+    /// The car measured (default: the first).
+    #[serde(default)]
+    pub ego: Option<String>,
+    /// A corner `[s_in, s_out]` [m]: the entry speed is the ego's speed at `s_in`, the lateral
+    /// position its offsets between both.
+    #[serde(default)]
+    pub turn: Option<(f64, f64)>,
+}
+
+/// The time series of one car (one row every `log_every` world steps, and the last step).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CarLog {
+    /// The car's name.
+    pub name: String,
+    /// Time [s].
+    pub t: Vec<f64>,
+    /// Arc length [m].
+    pub s: Vec<f64>,
+    /// Lateral offset [m].
+    pub n: Vec<f64>,
+    /// Speed [m/s].
+    pub speed: Vec<f64>,
+    /// Tyre utilisation on the ground truth.
+    pub utilisation_true: Vec<f64>,
+    /// Tyre utilisation as the car's belief map sees it.
+    pub utilisation_belief: Vec<f64>,
+    /// True θ under the car.
+    pub theta_true: Vec<f64>,
+    /// Believed θ under the car.
+    pub theta_belief: Vec<f64>,
+    /// Sliding flag.
+    pub sliding: Vec<bool>,
+    /// Race distance [m] (laps × L + s from the start).
+    pub distance: Vec<f64>,
+}
+
+impl CarLog {
+    fn push(&mut self, world: &World, i: usize) {
+        let sig = world.car(i).signals();
+        self.t.push(world.time());
+        self.s.push(sig.s);
+        self.n.push(sig.n);
+        self.speed.push(sig.speed);
+        self.utilisation_true.push(sig.utilisation_true);
+        self.utilisation_belief.push(sig.utilisation_belief);
+        self.theta_true.push(sig.theta_true);
+        self.theta_belief.push(sig.theta_belief);
+        self.sliding.push(sig.sliding);
+        self.distance.push(world.race().distance(i));
+    }
+}
+
+/// What one run measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The run's name.
+    pub belief: String,
+    /// The measured car.
+    pub ego: String,
+    /// Whether it spun.
+    pub spun: bool,
+    /// Time of the spin [s].
+    pub spin_time: Option<f64>,
+    /// Highest tyre utilisation on the ground truth over the run.
+    pub peak_true_utilisation: f64,
+    /// Highest utilisation as its planner's belief sees it.
+    pub peak_belief_utilisation: f64,
+    /// Speed at the corner entry `turn.0` [m/s] (none: no corner, or not reached).
+    pub entry_speed_mps: Option<f64>,
+    /// Smallest lateral offset in the corner [m].
+    pub turn_n_min: Option<f64>,
+    /// Largest lateral offset in the corner [m].
+    pub turn_n_max: Option<f64>,
+    /// Mean lateral offset in the corner [m].
+    pub turn_n_mean: Option<f64>,
+    /// Whether it finished ahead of a car it started behind (and did not spin).
+    pub passed: bool,
+    /// Its race position at the start and at the end (1 = leading).
+    pub position_start: usize,
+    /// Its race position at the end.
+    pub position_end: usize,
+    /// Race-distance gap to the car just behind it at the end (negative: none behind) [m].
+    pub gap_behind_m: f64,
+    /// Slides started.
+    pub slides: u32,
+    /// Collisions it took part in.
+    pub contacts: u32,
+    /// Time it spent off the track [s].
+    pub off_track_s: f64,
+    /// Simulated time [s] (shorter than the duration if it spun).
+    pub sim_time: f64,
+    /// Planning cycles of its agent.
+    pub plan_cycles: u64,
+    /// The logs of every car.
+    pub cars: Vec<CarLog>,
+}
+
+impl Scenario {
+    /// Parses TOML text; `origin` names the file in errors (line and field come from the
+    /// parser), then [`Scenario::validate`].
+    pub fn from_toml(text: &str, origin: &str) -> Result<Scenario> {
+        let sc: Scenario =
+            toml::from_str(text).map_err(|e| Error::invalid(format!("scenario {origin}: {e}")))?;
+        sc.validate()
+            .map_err(|e| Error::invalid(format!("scenario {origin}: {e}")))?;
+        Ok(sc)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                Error::NotFound {
+                    path: path.display().to_string(),
+                }
+            } else {
+                Error::invalid(format!("scenario {}: {e}", path.display()))
+            }
+        })?;
+        Scenario::from_toml(&text, &path.display().to_string())
+    }
+
+    /// Checks what needs no track: names, models, ranges, and that runs and metrics name
+    /// existing cars. Messages name the field.
+    pub fn validate(&self) -> Result<()> {
+        if self.version != FORMAT_VERSION {
+            return Err(Error::invalid(format!(
+                "version = {}: this build reads version {FORMAT_VERSION}",
+                self.version
+            )));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.1) {
+            return Err(Error::invalid(format!(
+                "dt = {} must lie in (0, 0.1] s",
+                self.dt
+            )));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
+            return Err(Error::invalid(format!(
+                "duration = {} must lie in (0, 3600] s",
+                self.duration
+            )));
+        }
+        if !(1..=100_000).contains(&self.log_every) {
+            return Err(Error::invalid(format!(
+                "log_every = {} must lie in [1, 100000]",
+                self.log_every
+            )));
+        }
+        if self.cars.is_empty() || self.cars.len() > 64 {
+            return Err(Error::invalid(format!(
+                "{} cars: a scenario has 1 to 64 [[car]] tables",
+                self.cars.len()
+            )));
+        }
+        for (k, c) in self.cars.iter().enumerate() {
+            let what = format!("car[{k}] ({:?})", c.name);
+            if c.name.is_empty() {
+                return Err(Error::invalid(format!("car[{k}].name must not be empty")));
+            }
+            if self.cars[..k].iter().any(|o| o.name == c.name) {
+                return Err(Error::invalid(format!("{what}: the name is used twice")));
+            }
+            if c.model != "single_track" && c.model != "point_mass" {
+                return Err(Error::invalid(format!(
+                    "{what}.model = {:?}: expected \"single_track\" or \"point_mass\"",
+                    c.model
+                )));
+            }
+            let st = c.start;
+            if !(st.s.is_finite() && st.n.is_finite()) {
+                return Err(Error::invalid(format!(
+                    "{what}.start: s and n must be finite"
+                )));
+            }
+            if !(st.speed.is_finite() && (0.0..=120.0).contains(&st.speed)) {
+                return Err(Error::invalid(format!(
+                    "{what}.start.speed = {} must lie in [0, 120] m/s",
+                    st.speed
+                )));
+            }
+            if !(c.line_offset.is_finite() && c.line_offset.abs() <= 50.0) {
+                return Err(Error::invalid(format!(
+                    "{what}.line_offset = {} must lie in [-50, 50] m",
+                    c.line_offset
+                )));
+            }
+            if !(c.period.is_finite() && c.period >= self.dt && c.period <= 10.0) {
+                return Err(Error::invalid(format!(
+                    "{what}.period = {} must lie in [dt = {}, 10] s",
+                    c.period, self.dt
+                )));
+            }
+            c.planner
+                .validate()
+                .map_err(|e| Error::invalid(format!("{what}.planner: {e}")))?;
+            if let Some(b) = &c.belief {
+                check_belief(b, &format!("{what}.belief"))?;
+            }
+        }
+        if self.runs.is_empty() {
+            return Err(Error::invalid("a scenario needs at least one [[run]]"));
+        }
+        for (k, r) in self.runs.iter().enumerate() {
+            if r.name.is_empty() {
+                return Err(Error::invalid(format!("run[{k}].name must not be empty")));
+            }
+            if self.runs[..k].iter().any(|o| o.name == r.name) {
+                return Err(Error::invalid(format!(
+                    "run[{k}] ({:?}): the name is used twice",
+                    r.name
+                )));
+            }
+            for (car, b) in &r.beliefs {
+                if !self.cars.iter().any(|c| &c.name == car) {
+                    return Err(Error::invalid(format!(
+                        "run[{k}] ({:?}).beliefs.{car}: no car is called {car:?} (cars: {:?})",
+                        r.name,
+                        self.car_names()
+                    )));
+                }
+                check_belief(b, &format!("run[{k}] ({:?}).beliefs.{car}", r.name))?;
+            }
+        }
+        if let Some(e) = &self.metrics.ego
+            && !self.cars.iter().any(|c| &c.name == e)
+        {
+            return Err(Error::invalid(format!(
+                "metrics.ego = {e:?}: no such car (cars: {:?})",
+                self.car_names()
+            )));
+        }
+        if let Some((a, b)) = self.metrics.turn
+            && !(a.is_finite() && b.is_finite() && a >= 0.0 && b >= 0.0)
+        {
+            return Err(Error::invalid(format!(
+                "metrics.turn = [{a}, {b}]: both ends must be finite and ≥ 0 m"
+            )));
+        }
+        Ok(())
+    }
+
+    fn car_names(&self) -> Vec<&str> {
+        self.cars.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    /// The run called `name`.
+    pub fn run_def(&self, name: &str) -> Result<&RunDef> {
+        self.runs.iter().find(|r| r.name == name).ok_or_else(|| {
+            Error::invalid(format!(
+                "scenario {:?} has no run {name:?} (runs: {:?})",
+                self.name,
+                self.runs
+                    .iter()
+                    .map(|r| r.name.as_str())
+                    .collect::<Vec<_>>()
+            ))
+        })
+    }
+}
+
+fn check_belief(b: &BeliefDef, what: &str) -> Result<()> {
+    match b {
+        BeliefDef::Named(n) if n == "truth" || n == "none" => Ok(()),
+        BeliefDef::Named(n) => Err(Error::invalid(format!(
+            "{what} = {n:?}: expected \"truth\", \"none\" or a map table"
+        ))),
+        BeliefDef::Map(_) => Ok(()),
+    }
+}
+
+/// Where relative track paths and `data:` paths point.
+#[derive(Debug, Clone, Default)]
+pub struct Paths {
+    /// Directory of the scenario file (relative track paths).
+    pub base: Option<PathBuf>,
+    /// The data directory (`data:` paths); none: `$GRIPRACE_DATA`.
+    pub data: Option<PathBuf>,
+}
+
+impl Paths {
+    fn track(&self, spec: &str) -> Result<Track> {
+        if let Some(rest) = spec.strip_prefix("data:") {
+            let dir = match &self.data {
+                Some(d) => d.clone(),
+                None => PathBuf::from(std::env::var("GRIPRACE_DATA").map_err(|_| {
+                    Error::invalid(format!(
+                        "track {spec:?}: a data: path needs the data directory (set GRIPRACE_DATA or pass it)"
+                    ))
+                })?),
+            };
+            return load_track(&dir.join(rest).display().to_string());
+        }
+        let p = Path::new(spec);
+        match &self.base {
+            Some(b) if p.is_relative() && b.join(p).exists() => {
+                load_track(&b.join(p).display().to_string())
+            }
+            _ => load_track(spec),
+        }
+    }
+}
+
+/// A scenario with its track, maps and racing lines built, ready to run.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    scenario: Scenario,
+    track: Arc<Track>,
+    truth: Arc<GripMap>,
+    gg: GgLookup,
+    gg_line: GgLookup,
+}
+
+impl Prepared {
+    /// Builds the track and the ground truth; `tables` none: the embedded AV21's g-g-g-v
+    /// tables. Errors name the field (starts off the track, a corner beyond the track).
+    pub fn new(scenario: Scenario, paths: &Paths, tables: Option<Arc<GgTables>>) -> Result<Self> {
+        scenario.validate()?;
+        let track = Arc::new(paths.track(&scenario.track)?);
+        let len = track.length();
+        for (k, c) in scenario.cars.iter().enumerate() {
+            let s = track.wrap_s(c.start.s);
+            let (wl, wr) = (track.w_left(s), track.w_right(s));
+            if c.start.n > wl || c.start.n < wr {
+                return Err(Error::invalid(format!(
+                    "car[{k}] ({:?}).start.n = {} lies off the track at s = {s:.1} m (edges [{wr:.2}, {wl:.2}] m)",
+                    c.name, c.start.n
+                )));
+            }
+        }
+        if let Some((a, b)) = scenario.metrics.turn
+            && (a > len || b > len)
+        {
+            return Err(Error::invalid(format!(
+                "metrics.turn = [{a}, {b}] lies beyond the track's length {len:.1} m"
+            )));
+        }
+        let truth = Arc::new(
+            scenario
+                .truth
+                .build(&track, &RefLine::constant(0.0), "truth")?,
+        );
+        let tables = match tables {
+            Some(t) => t,
+            None => av21_tables()?,
+        };
+        let gg = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
+        let gg_line = GgLookup::new(&tables, 0.1, Edge::Clamp)?;
+        Ok(Prepared {
+            scenario,
+            track,
+            truth,
+            gg,
+            gg_line,
+        })
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The track.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// The ground-truth map.
+    pub fn truth(&self) -> &GripMap {
+        &self.truth
+    }
+
+    fn belief(&self, b: &BeliefDef, what: &str) -> Result<Option<Arc<GripMap>>> {
+        Ok(match b {
+            BeliefDef::Named(n) if n == "truth" => Some(self.truth.clone()),
+            BeliefDef::Named(_) => None,
+            BeliefDef::Map(m) => Some(Arc::new(m.build(
+                &self.track,
+                &RefLine::constant(0.0),
+                what,
+            )?)),
+        })
+    }
+
+    /// Runs `run` (a run name of the scenario); `progress(t)` is called about every simulated
+    /// second.
+    pub fn run(&self, run: &str, progress: &mut dyn FnMut(f64)) -> Result<RunResult> {
+        let sc = &self.scenario;
+        let rd = sc.run_def(run)?;
+        let params = VehicleParams::av21();
+        let mut specs = Vec::with_capacity(sc.cars.len());
+        let mut beliefs = Vec::with_capacity(sc.cars.len());
+        for c in &sc.cars {
+            let b = rd
+                .beliefs
+                .get(&c.name)
+                .or(c.belief.as_ref())
+                .cloned()
+                .unwrap_or(BeliefDef::Named("truth".into()));
+            let what = format!("run {:?} belief of {:?}", rd.name, c.name);
+            let belief = self.belief(&b, &what)?;
+            let mut spec = if c.model == "point_mass" {
+                CarSpec::point_mass()
+            } else {
+                CarSpec::single_track()
+            };
+            spec.belief = belief.clone();
+            specs.push(spec);
+            beliefs.push(belief);
+        }
+        let placements = sc
+            .cars
+            .iter()
+            .map(|c| Placement {
+                s: c.start.s,
+                n: c.start.n,
+                speed: c.start.speed,
+            })
+            .collect();
+        let wcfg = WorldConfig {
+            dt: sc.dt,
+            seed: sc.seed,
+            start: StartConfig::Given(placements),
+            ..WorldConfig::default()
+        };
+        let mut world = World::new(
+            self.track.clone(),
+            self.truth.clone(),
+            Arc::new(self.gg.clone()),
+            wcfg,
+            specs,
+        )?;
+        world.reset(Some(sc.seed))?;
+        let mut agents = Vec::with_capacity(sc.cars.len());
+        for (i, c) in sc.cars.iter().enumerate() {
+            let opts = RacelineOptions {
+                ds: 2.0,
+                v_max: Some(c.planner.v_max),
+                ..RacelineOptions::default()
+            };
+            let grid = crate::raceline::profile::grid(&self.track, opts.ds);
+            let n_line: Vec<f64> = grid
+                .iter()
+                .map(|&s| {
+                    let (wl, wr) = (self.track.w_left(s), self.track.w_right(s));
+                    c.line_offset.clamp(wr + 1.5, wl - 1.5)
+                })
+                .collect();
+            let line = speed_profile(
+                &self.track,
+                &self.gg_line,
+                beliefs[i].as_deref(),
+                &params,
+                &n_line,
+                &opts,
+            )
+            .map_err(|e| Error::invalid(format!("car {:?} racing line: {e}", c.name)))?;
+            let rl = RacingLine::new(&self.track, &line)?;
+            let acfg = AgentConfig {
+                period: c.period,
+                ..AgentConfig::default()
+            };
+            agents.push(Some(
+                PlannerAgent::new(&world, i, rl, self.gg.clone(), c.planner.clone(), acfg)
+                    .map_err(|e| Error::invalid(format!("car {:?}: {e}", c.name)))?,
+            ));
+        }
+        let ego = match &sc.metrics.ego {
+            Some(name) => sc.cars.iter().position(|c| &c.name == name).unwrap_or(0),
+            None => 0,
+        };
+        let mut logs: Vec<CarLog> = sc
+            .cars
+            .iter()
+            .map(|c| CarLog {
+                name: c.name.clone(),
+                ..CarLog::default()
+            })
+            .collect();
+        for (i, l) in logs.iter_mut().enumerate() {
+            l.push(&world, i);
+        }
+        let position = |w: &World| w.race().order().iter().position(|&i| i == ego).unwrap_or(0) + 1;
+        let position_start = position(&world);
+        let steps = (sc.duration / sc.dt).round() as usize;
+        let mut commands: Vec<Command> = Vec::with_capacity(sc.cars.len());
+        let (mut peak_t, mut peak_b) = (0.0_f64, 0.0_f64);
+        let (mut slides, mut contacts, mut off_s) = (0u32, 0u32, 0.0);
+        let mut spin_time = None;
+        let mut entry_speed = None;
+        let (mut n_min, mut n_max, mut n_sum, mut n_cnt) =
+            (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+        let mut last_progress = 0.0;
+        let mut prev_s = world.car(ego).signals().s;
+        for k in 0..steps {
+            step_agents(
+                &mut world,
+                &mut agents,
+                &mut |_, _| Command::Idle,
+                &mut commands,
+            )?;
+            let sig = *world.car(ego).signals();
+            peak_t = peak_t.max(sig.utilisation_true);
+            peak_b = peak_b.max(sig.utilisation_belief);
+            if world.off_track(ego) {
+                off_s += sc.dt;
+            }
+            for e in world.events() {
+                match e.kind {
+                    EventKind::SlideStart if e.car == ego => slides += 1,
+                    EventKind::Collision { other, .. } if e.car == ego || other == ego => {
+                        contacts += 1
+                    }
+                    _ => {}
+                }
+            }
+            if let Some((a, b)) = sc.metrics.turn {
+                if entry_speed.is_none() && crossed(prev_s, sig.s, a, self.track.length()) {
+                    entry_speed = Some(sig.speed);
+                }
+                if in_window(sig.s, a, b) {
+                    n_min = n_min.min(sig.n);
+                    n_max = n_max.max(sig.n);
+                    n_sum += sig.n;
+                    n_cnt += 1;
+                }
+            }
+            prev_s = sig.s;
+            let last = k + 1 == steps || sig.spun;
+            if (k + 1) % sc.log_every == 0 || last {
+                for (i, l) in logs.iter_mut().enumerate() {
+                    l.push(&world, i);
+                }
+            }
+            if world.time() - last_progress >= 1.0 {
+                last_progress = world.time();
+                progress(world.time());
+            }
+            if sig.spun {
+                spin_time = Some(world.time());
+                break;
+            }
+        }
+        let position_end = position(&world);
+        let order = world.race().order();
+        let gap_behind_m = match order.iter().position(|&i| i == ego) {
+            Some(p) if p + 1 < order.len() => {
+                world.race().distance(ego) - world.race().distance(order[p + 1])
+            }
+            _ => -1.0,
+        };
+        let spun = spin_time.is_some();
+        let turn = n_cnt > 0;
+        Ok(RunResult {
+            belief: rd.name.clone(),
+            ego: sc.cars[ego].name.clone(),
+            spun,
+            spin_time,
+            peak_true_utilisation: peak_t,
+            peak_belief_utilisation: peak_b,
+            entry_speed_mps: entry_speed,
+            turn_n_min: turn.then_some(n_min),
+            turn_n_max: turn.then_some(n_max),
+            turn_n_mean: turn.then(|| n_sum / n_cnt as f64),
+            passed: !spun && position_end < position_start,
+            position_start,
+            position_end,
+            gap_behind_m,
+            slides,
+            contacts,
+            off_track_s: off_s,
+            sim_time: world.time(),
+            plan_cycles: agents[ego].as_ref().map_or(0, |a| a.cycles()),
+            cars: logs,
+        })
+    }
+}
+
+/// Whether going from `s0` to `s1` (forward, at most half a lap) passes `a`, seam-aware.
+fn crossed(s0: f64, s1: f64, a: f64, len: f64) -> bool {
+    let d = (s1 - s0).rem_euclid(len);
+    if d > 0.5 * len {
+        return false;
+    }
+    let da = (a - s0).rem_euclid(len);
+    da > 0.0 && da <= d
+}
+
+/// Whether `s` lies in `[a, b]` (wrapping over the seam when `b < a`).
+fn in_window(s: f64, a: f64, b: f64) -> bool {
+    if a <= b {
+        s >= a && s <= b
+    } else {
+        s >= a || s <= b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_and_windows_wrap_over_the_seam() {
+        assert!(crossed(99.0, 1.0, 0.5, 100.0));
+        assert!(crossed(10.0, 12.0, 11.0, 100.0));
+        assert!(!crossed(10.0, 12.0, 13.0, 100.0));
+        assert!(!crossed(12.0, 10.0, 11.0, 100.0)); // backwards
+        assert!(in_window(95.0, 90.0, 5.0) && in_window(2.0, 90.0, 5.0));
+        assert!(!in_window(50.0, 90.0, 5.0));
+    }
+}
