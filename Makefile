@@ -12,10 +12,11 @@ $(PY):
 
 venv: $(PY)
 
-## Build and install the package, build the demo GripMap and write out/gripmap.png.
+## Build and install the package, then run the paper's Las Vegas outside pass without and with
+## the GripMap: a table on stdout, the result JSON and the plots in out/.
 demo: $(PY)
 	$(PIP) install .
-	$(VENV)/bin/griprace demo --out out/gripmap.png
+	$(VENV)/bin/griprace demo --out out
 
 ## Editable install with the test extras (a dev-profile extension: it shares the compiled
 ## dependencies with `cargo test`; `make demo` builds the release one), Rust tests, then pytest.

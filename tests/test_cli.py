@@ -1,4 +1,5 @@
-"""The command line (`griprace demo`, `griprace tracks`), run in subprocesses."""
+"""The command line (`griprace map`, `griprace tracks`, ...), run in subprocesses; `demo` and
+`scenario` are in test_scenario.py."""
 
 from __future__ import annotations
 
@@ -32,9 +33,9 @@ def png_size(path: Path):
     return struct.unpack(">II", data[16:24])
 
 
-def test_demo(tmp_path):
+def test_map(tmp_path):
     out = tmp_path / "tmp" / "x.png"
-    r = run("demo", "--out", str(out))
+    r = run("map", "--out", str(out))
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     starts = [ln.split("  ")[0].strip() for ln in lines if not ln.startswith(" ")]
@@ -54,9 +55,9 @@ def test_demo(tmp_path):
     assert png_size(out) == (1200, 900)
 
 
-def test_demo_options(tmp_path):
+def test_map_options(tmp_path):
     out = tmp_path / "rc.png"
-    r = run("demo", "--track", "road_course", "--out", str(out), "--s-dim", "500", "--n-dim", "10",
+    r = run("map", "--track", "road_course", "--out", str(out), "--s-dim", "500", "--n-dim", "10",
             "--width", "400", "--height", "300")
     assert r.returncode == 0, r.stderr
     assert re.search(r"^track\s+road_course$", r.stdout, re.M)
@@ -78,7 +79,7 @@ def test_python_m_griprace():
 
 
 def test_unknown_track_fails_cleanly(tmp_path):
-    r = run("demo", "--track", "atlantis", "--out", str(tmp_path / "a.png"))
+    r = run("map", "--track", "atlantis", "--out", str(tmp_path / "a.png"))
     assert r.returncode == 2
     assert "atlantis" in r.stderr
     assert "Traceback" not in r.stderr

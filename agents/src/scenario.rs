@@ -24,6 +24,7 @@
 //! start = { s = 1300.0, n = 2.0, speed = 76.0 }
 //! line_offset = 2.0            # its racing line: this far left of the centre line [m]
 //! planner = { v_max = 78.0 }   # any PlannerConfig key
+//! gg_margin = 0.1              # its planner keeps 10 % off the g-g-g-v limits (default 0)
 //! [[run]]
 //! name = "uniform"
 //! beliefs = { ego = "none" }
@@ -55,6 +56,38 @@ use crate::raceline::{RacelineOptions, speed_profile};
 
 /// The scenario format version this build reads.
 pub const FORMAT_VERSION: u32 = 1;
+
+/// The shipped scenarios (`tracks/scenarios/*.toml`), embedded: (name, TOML text).
+pub const BUILTIN: [(&str, &str); 3] = [
+    (
+        "lvms-outside-pass",
+        include_str!("../../tracks/scenarios/lvms-outside-pass.toml"),
+    ),
+    (
+        "oval-pack",
+        include_str!("../../tracks/scenarios/oval-pack.toml"),
+    ),
+    (
+        "road-course-overtake",
+        include_str!("../../tracks/scenarios/road-course-overtake.toml"),
+    ),
+];
+
+/// The names of the shipped scenarios.
+pub fn builtin_names() -> Vec<&'static str> {
+    BUILTIN.iter().map(|(n, _)| *n).collect()
+}
+
+/// The shipped scenario `name`, parsed.
+pub fn builtin(name: &str) -> Result<Scenario> {
+    let (_, text) = BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+        Error::invalid(format!(
+            "no shipped scenario {name:?} (shipped: {:?}; or give a scenario file)",
+            builtin_names()
+        ))
+    })?;
+    Scenario::from_toml(text, &format!("{name} (shipped)"))
+}
 
 fn default_dt() -> f64 {
     0.01
@@ -139,6 +172,10 @@ pub struct CarDef {
     /// Planning period [s] (0.1).
     #[serde(default = "default_period")]
     pub period: f64,
+    /// Relative safety margin of the g-g-g-v limits its planner uses (0: the full limits, the
+    /// reference; 0.1: plan within 90 % of them).
+    #[serde(default)]
+    pub gg_margin: f64,
     /// Its belief when a run does not name one (default `"truth"`).
     #[serde(default)]
     pub belief: Option<BeliefDef>,
@@ -148,11 +185,11 @@ pub struct CarDef {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum BeliefDef {
-    /// `"truth"` (the ground-truth map) or `"none"` (no GripMap: θ = 1 everywhere, the
-    /// reference planner).
+    /// `"truth"` (the ground-truth map) or `"none"` (no GripMap: a uniform θ = 1 map on the
+    /// truth's grid, i.e. the reference planner's single global grip model).
     Named(String),
     /// A map of its own.
-    Map(MapSpec),
+    Map(Box<MapSpec>),
 }
 
 /// One run of a scenario.
@@ -203,6 +240,8 @@ pub struct CarLog {
     pub theta_true: Vec<f64>,
     /// Believed θ under the car.
     pub theta_belief: Vec<f64>,
+    /// Side-slip angle β [rad].
+    pub beta: Vec<f64>,
     /// Sliding flag.
     pub sliding: Vec<bool>,
     /// Race distance [m] (laps × L + s from the start).
@@ -220,6 +259,7 @@ impl CarLog {
         self.utilisation_belief.push(sig.utilisation_belief);
         self.theta_true.push(sig.theta_true);
         self.theta_belief.push(sig.theta_belief);
+        self.beta.push(sig.beta);
         self.sliding.push(sig.sliding);
         self.distance.push(world.race().distance(i));
     }
@@ -366,6 +406,12 @@ impl Scenario {
                     c.period, self.dt
                 )));
             }
+            if !(c.gg_margin.is_finite() && (0.0..=0.5).contains(&c.gg_margin)) {
+                return Err(Error::invalid(format!(
+                    "{what}.gg_margin = {} must lie in [0, 0.5]",
+                    c.gg_margin
+                )));
+            }
             c.planner
                 .validate()
                 .map_err(|e| Error::invalid(format!("{what}.planner: {e}")))?;
@@ -482,6 +528,7 @@ pub struct Prepared {
     scenario: Scenario,
     track: Arc<Track>,
     truth: Arc<GripMap>,
+    tables: Arc<GgTables>,
     gg: GgLookup,
     gg_line: GgLookup,
 }
@@ -525,6 +572,7 @@ impl Prepared {
             scenario,
             track,
             truth,
+            tables,
             gg,
             gg_line,
         })
@@ -548,8 +596,28 @@ impl Prepared {
     fn belief(&self, b: &BeliefDef, what: &str) -> Result<Option<Arc<GripMap>>> {
         Ok(match b {
             BeliefDef::Named(n) if n == "truth" => Some(self.truth.clone()),
-            BeliefDef::Named(_) => None,
-            BeliefDef::Map(m) => Some(Arc::new(m.build(
+            BeliefDef::Named(_) => {
+                let uniform = MapSpec {
+                    kind: "uniform".into(),
+                    theta: Some(1.0),
+                    cell_s: self.scenario.truth.cell_s,
+                    cell_n: self.scenario.truth.cell_n,
+                    ..MapSpec::plateau_default()
+                };
+                let uniform = MapSpec {
+                    peak: None,
+                    floor: None,
+                    half_width: None,
+                    falloff: None,
+                    ..uniform
+                };
+                Some(Arc::new(uniform.build(
+                    &self.track,
+                    &RefLine::constant(0.0),
+                    what,
+                )?))
+            }
+            BeliefDef::Map(m) => Some(Arc::new(m.as_ref().build(
                 &self.track,
                 &RefLine::constant(0.0),
                 what,
@@ -635,8 +703,13 @@ impl Prepared {
                 period: c.period,
                 ..AgentConfig::default()
             };
+            let gg = if c.gg_margin > 0.0 {
+                GgLookup::new(&self.tables, c.gg_margin, Edge::Clamp)?
+            } else {
+                self.gg.clone()
+            };
             agents.push(Some(
-                PlannerAgent::new(&world, i, rl, self.gg.clone(), c.planner.clone(), acfg)
+                PlannerAgent::new(&world, i, rl, gg, c.planner.clone(), acfg)
                     .map_err(|e| Error::invalid(format!("car {:?}: {e}", c.name)))?,
             ));
         }

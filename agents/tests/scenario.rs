@@ -1,39 +1,140 @@
-//! Scenarios: the shipped files load and run; the Las Vegas pass shows the paper's result.
+//! Scenarios: the shipped files load and run; the Las Vegas pass shows the paper's result;
+//! malformed files are rejected with errors that name the file, line and field.
 
-use griprace_agents::scenario::{Paths, Prepared, Scenario};
+use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
-fn shipped(name: &str) -> Scenario {
-    let path = format!(
-        "{}/../tracks/scenarios/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
+fn prepared(name: &str) -> Prepared {
+    Prepared::new(scenario::builtin(name).unwrap(), &Paths::default(), None).unwrap()
+}
+
+/// The paper's Las Vegas incident on the built-in oval: without the GripMap the ego tries the
+/// dusty outside and spins (or exceeds 1.3 true utilisation); with it the ego stays within the
+/// limits (≤ 1.0) and does not spin.
+#[test]
+fn lvms_outside_pass_shows_the_papers_result() {
+    let p = prepared("lvms-outside-pass");
+    let u = p.run("uniform", &mut |_| {}).unwrap();
+    let g = p.run("gripmap", &mut |_| {}).unwrap();
+    assert!(
+        u.spun || u.peak_true_utilisation > 1.3,
+        "uniform: spun {} peak {}",
+        u.spun,
+        u.peak_true_utilisation
     );
-    Scenario::load(std::path::Path::new(&path)).unwrap()
+    assert!(
+        !g.spun && g.peak_true_utilisation <= 1.0,
+        "gripmap: spun {} peak {}",
+        g.spun,
+        g.peak_true_utilisation
+    );
+    // Without the map the ego went out into the dust; with it, it stayed on the grippy line.
+    assert!(u.turn_n_min.unwrap() < g.turn_n_min.unwrap());
+    assert!(g.entry_speed_mps.is_some() && u.entry_speed_mps.is_some());
+    // Logs: every car, one row per log_every steps, consistent lengths.
+    for r in [&u, &g] {
+        assert_eq!(r.cars.len(), 2);
+        for c in &r.cars {
+            assert!(
+                c.t.len() > 10 && c.t.len() == c.s.len() && c.s.len() == c.utilisation_true.len()
+            );
+        }
+    }
 }
 
 #[test]
-fn lvms_outside_pass_on_the_oval() {
-    let p = Prepared::new(shipped("lvms-outside-pass"), &Paths::default(), None).unwrap();
-    for run in ["uniform", "gripmap"] {
-        let r = p.run(run, &mut |_| {}).unwrap();
-        let mut r2 = r.clone();
-        r2.cars.clear();
-        println!("{}", serde_json::to_string(&r2).unwrap());
-        let ego = &r.cars[0];
-        let def = &r.cars[1];
-        for k in (0..ego.t.len()).step_by(10) {
-            println!(
-                "t {:.1} ego s {:.0} n {:.2} v {:.1} ut {:.2} ub {:.2} th {:.2} | def s {:.0} n {:.2} v {:.1}",
-                ego.t[k],
-                ego.s[k],
-                ego.n[k],
-                ego.speed[k],
-                ego.utilisation_true[k],
-                ego.utilisation_belief[k],
-                ego.theta_true[k],
-                def.s[k],
-                def.n[k],
-                def.speed[k]
-            );
+fn a_run_is_deterministic() {
+    let p = prepared("lvms-outside-pass");
+    let a = p.run("gripmap", &mut |_| {}).unwrap();
+    let b = p.run("gripmap", &mut |_| {}).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn every_shipped_scenario_loads_and_runs_briefly() {
+    for name in scenario::builtin_names() {
+        let mut sc = scenario::builtin(name).unwrap();
+        sc.duration = 0.5;
+        let p = Prepared::new(sc, &Paths::default(), None).unwrap();
+        for run in p.scenario().runs.clone() {
+            let r = p.run(&run.name, &mut |_| {}).unwrap();
+            assert!(r.sim_time > 0.4, "{name}/{}: {}", run.name, r.sim_time);
+        }
+    }
+}
+
+const GOOD: &str = r#"
+name = "t"
+version = 1
+track = "lvms_oval"
+duration = 1.0
+[truth]
+kind = "uniform"
+theta = 1.0
+[[car]]
+name = "a"
+start = { s = 100.0, n = 0.0, speed = 40.0 }
+[[run]]
+name = "r"
+"#;
+
+fn err(text: &str) -> String {
+    match Scenario::from_toml(text, "bad.toml") {
+        Ok(sc) => match Prepared::new(sc, &Paths::default(), None) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => e.to_string(),
+        },
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn malformed_scenarios_are_rejected_with_clear_errors() {
+    assert!(Scenario::from_toml(GOOD, "good.toml").is_ok());
+    let cases: [(String, &[&str]); 9] = [
+        (
+            GOOD.replace("duration = 1.0", "duration = 1.0\ncolour = 3"),
+            &["bad.toml", "colour", "line"],
+        ),
+        (
+            GOOD.replace("version = 1", "version = 7"),
+            &["bad.toml", "version"],
+        ),
+        (
+            GOOD.replace("duration = 1.0", "duration = -1.0"),
+            &["duration", "(0, 3600]"],
+        ),
+        (
+            GOOD.replace("speed = 40.0", "speed = 400.0"),
+            &["car[0]", "start.speed"],
+        ),
+        (
+            GOOD.replace("n = 0.0", "n = 30.0"),
+            &["start.n", "off the track"],
+        ),
+        (
+            GOOD.replace("name = \"r\"", "name = \"r\"\nbeliefs = { b = \"truth\" }"),
+            &["beliefs.b", "no car"],
+        ),
+        (
+            GOOD.replace(
+                "name = \"r\"",
+                "name = \"r\"\nbeliefs = { a = \"psychic\" }",
+            ),
+            &["beliefs.a", "psychic"],
+        ),
+        (
+            GOOD.replace("track = \"lvms_oval\"", "track = \"no_such_track.csv\""),
+            &["no_such_track"],
+        ),
+        (
+            GOOD.replace("start = {", "model = \"hovercraft\"\nstart = {"),
+            &["model", "hovercraft"],
+        ),
+    ];
+    for (text, needles) in cases {
+        let e = err(&text);
+        for n in needles {
+            assert!(e.contains(n), "{e:?} lacks {n:?}");
         }
     }
 }

@@ -177,6 +177,16 @@ fn info_dict<'py>(py: Python<'py>, env: &RaceEnv, car: usize) -> PyResult<Bound<
     Ok(d)
 }
 
+/// What `step1` returns to Python: the Gymnasium tuple (obs, reward, terminated, truncated,
+/// info).
+type GymStep<'py> = (
+    Bound<'py, PyArray1<f32>>,
+    f64,
+    bool,
+    bool,
+    Bound<'py, PyDict>,
+);
+
 /// What `step` returns to Python: (obs rows × d, reward, terminated, truncated).
 type StepArrays<'py> = (
     Bound<'py, PyArray2<f32>>,
@@ -369,13 +379,7 @@ impl PyRaceEnv {
         &mut self,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f32>>,
-        f64,
-        bool,
-        bool,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<GymStep<'py>> {
         if self.env.n_controlled() != 1 {
             return Err(value_error(format!(
                 "step1 is for one controlled car; this env has n_controlled = {} (use step)",

@@ -12,6 +12,7 @@ mod gripmap;
 mod planner;
 mod raceline;
 mod render;
+mod scenario;
 mod track;
 
 #[pymodule]
@@ -21,6 +22,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<gripmap::PyGripMap>()?;
     m.add_class::<env::PyRaceEnv>()?;
     m.add_class::<env::PyRaceEnvBatch>()?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_function(wrap_pyfunction!(scenario::builtin_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(gripmap::render_png, m)?)?;
     m.add_function(wrap_pyfunction!(gg::load_gg, m)?)?;

@@ -14,7 +14,9 @@ shape, broadcast together) give float64 numpy arrays of the broadcast shape.
 from ._core import (
     GripMap,
     Track,
+    ScenarioCore,
     bench_planner,
+    builtin_scenarios,
     builtin_tracks,
     generate_gg,
     load_gg,
@@ -44,8 +46,10 @@ register_envs()
 
 __all__ = [
     "GripMap",
+    "ScenarioCore",
     "Track",
     "bench_planner",
+    "builtin_scenarios",
     "builtin_tracks",
     "generate_gg",
     "load_gg",

@@ -500,3 +500,46 @@ class RaceEnvBatchCore:
         ``laps``, ``progress`` (float64 each)."""
     def render(self, env: int = 0, width: int = 600, height: int = 450) -> npt.NDArray[np.uint8]:
         """A ``(height, width, 3)`` uint8 frame of env ``env``."""
+
+def builtin_scenarios() -> list[str]:
+    """The names of the shipped scenarios (``tracks/scenarios/*.toml``)."""
+
+class ScenarioCore:
+    """A prepared scenario: its track, ground truth and cars built, ready to run."""
+
+    @staticmethod
+    def load(name_or_path: str, data_dir: _Path | None = None) -> ScenarioCore:
+        """A shipped scenario by name, or a scenario file (``.toml``); ``data_dir``: where
+        ``data:`` track paths point (default ``$GRIPRACE_DATA``). Malformed files raise
+        ``ValueError`` (file, line, field), missing ones ``FileNotFoundError``."""
+    @staticmethod
+    def from_toml(
+        text: str, origin: str = "<text>", base_dir: _Path | None = None, data_dir: _Path | None = None
+    ) -> ScenarioCore:
+        """A scenario from TOML text; ``origin`` names it in errors."""
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+    @property
+    def description(self) -> str:
+        """What it shows."""
+    @property
+    def track_spec(self) -> str:
+        """The track as written in the file."""
+    @property
+    def runs(self) -> list[str]:
+        """The names of its runs."""
+    @property
+    def cars(self) -> list[str]:
+        """The names of its cars."""
+    @property
+    def config_json(self) -> str:
+        """The scenario, every default filled in, as JSON."""
+    @property
+    def track(self) -> Track:
+        """The track."""
+    @property
+    def truth(self) -> GripMap:
+        """The ground-truth GripMap."""
+    def run_json(self, run: str) -> str:
+        """Runs ``run`` and returns its result (metrics and per-car logs) as JSON."""

@@ -1,4 +1,8 @@
-"""The ``griprace`` command line: ``griprace demo`` and ``griprace tracks``.
+"""The ``griprace`` command line: ``demo``, ``scenario``, ``map``, ``tracks``, ``gg``,
+``raceline``, ``bench``.
+
+Exit codes: 0 success, 1 a scenario check failed (``scenario run --check``), 2 bad input
+(unknown names, malformed files, missing files).
 
 Run as ``griprace ...`` (installed script), ``python -m griprace ...`` or
 ``python -m griprace.cli ...``.
@@ -70,7 +74,7 @@ def _summary(track: Track, gm: GripMap) -> list[str]:
     ]
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
+def cmd_map(args: argparse.Namespace) -> int:
     track = Track.builtin(args.track)
     s_dim = args.s_dim if args.s_dim is not None else max(1, math.ceil(track.length / DEMO_DS))
     gm = build_demo_map(track, s_dim, args.n_dim)
@@ -81,6 +85,106 @@ def cmd_demo(args: argparse.Namespace) -> int:
         os.makedirs(out_dir, exist_ok=True)
     gm.render_png(track, args.out, width=args.width, height=args.height)
     print(f"wrote        {args.out} ({args.width} x {args.height} px)")
+    return 0
+
+
+def _fmt(v: object) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return str(v)
+
+
+def _table(result: dict) -> list[str]:
+    """The metrics of every run as aligned text rows."""
+    from .scenario import METRIC_KEYS
+
+    runs = result["runs"]
+    w = max([len(k) for k in METRIC_KEYS] + [6])
+    lines = [f"{'belief':<{w}} " + " ".join(f"{r['belief']:>12}" for r in runs)]
+    for k in METRIC_KEYS:
+        lines.append(f"{k:<{w}} " + " ".join(f"{_fmt(r.get(k)):>12}" for r in runs))
+    return lines
+
+
+def _run_scenario(name: str, runs: list[str] | None, out: str | None, as_json: bool, data: str | None,
+                  plots: bool = True) -> dict:
+    """Loads and runs a scenario; prints progress to stderr; writes result JSON, logs and plots
+    into ``out``."""
+    import json
+
+    from .scenario import Scenario
+
+    sc = Scenario.load(name, data_dir=data)
+
+    def progress(run: str, k: int, total: int) -> None:
+        print(f"[{k + 1}/{total}] {sc.name}: run {run!r} ...", file=sys.stderr, flush=True)
+
+    result = sc.run(runs, progress=progress)
+    if out:
+        os.makedirs(out, exist_ok=True)
+        path = os.path.join(out, f"{sc.name}.json")
+        with open(path, "w") as f:
+            json.dump(result, f)
+        written = [path]
+        if plots:
+            from .plots import scenario_figures
+
+            written += [str(p) for p in scenario_figures(result, out, track=sc.track, truth=sc.truth)]
+        for p in written:
+            print(f"wrote {p}", file=sys.stderr)
+    if as_json:
+        slim = {**result, "runs": [{k: v for k, v in r.items() if k != "cars"} for r in result["runs"]]}
+        print(json.dumps(slim))
+    else:
+        print(f"{sc.name}: {sc.description}")
+        for line in _table(result):
+            print(line)
+    return result
+
+
+def _paper_check(result: dict) -> list[str]:
+    """What fails of the paper's qualitative Las Vegas result (empty: it holds)."""
+    runs = {r["belief"]: r for r in result["runs"]}
+    bad = []
+    u, g = runs.get("uniform"), runs.get("gripmap")
+    if u is None or g is None:
+        return ["the result needs the runs 'uniform' and 'gripmap'"]
+    if not (u["spun"] or u["peak_true_utilisation"] > 1.3):
+        bad.append("without the GripMap the ego neither spun nor exceeded 1.3 true utilisation")
+    if g["spun"] or g["peak_true_utilisation"] > 1.0:
+        bad.append("with the GripMap the ego spun or exceeded 1.0 true utilisation")
+    return bad
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    result = _run_scenario("lvms-outside-pass", None, args.out, False, None)
+    bad = _paper_check(result)
+    print("paper's result (no map: spin or > 1.3; GripMap: <= 1.0, no spin): "
+          + ("reproduced" if not bad else "NOT reproduced: " + "; ".join(bad)))
+    return 0 if not bad else 1
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    from .scenario import Scenario, builtin_scenarios
+
+    if args.action == "list":
+        for name in builtin_scenarios():
+            sc = Scenario.load(name)
+            print(f"{name:<24} runs {','.join(sc.runs):<20} {sc.description}")
+        return 0
+    if not args.name:
+        raise ValueError("scenario run: give a scenario name or file (see `griprace scenario list`)")
+    runs = [b for b in args.belief.split(",") if b] if args.belief else None
+    result = _run_scenario(args.name, runs, args.out, args.json, args.data, plots=not args.no_plots)
+    if args.check:
+        bad = _paper_check(result)
+        for b in bad:
+            print(f"griprace: check failed: {b}", file=sys.stderr)
+        return 0 if not bad else 1
     return 0
 
 
@@ -193,14 +297,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="griprace", description="GripRace command line")
     p.add_argument("--version", action="version", version=f"griprace {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    d = sub.add_parser("demo", help="build the demo GripMap on a built-in track and render it")
+    dm = sub.add_parser("demo", help="the paper's Las Vegas outside pass, without and with the GripMap: a table and plots")
+    dm.add_argument("--out", default="out", help="directory for the result JSON and the plots (default: out)")
+    dm.set_defaults(func=cmd_demo)
+    sc = sub.add_parser("scenario", help="list or run scenarios (shipped names or .toml files)")
+    sc.add_argument("action", choices=["list", "run"], help="list the shipped scenarios, or run one")
+    sc.add_argument("name", nargs="?", default=None, help="shipped scenario name or scenario file")
+    sc.add_argument("--belief", default=None, help="comma-separated runs to do (default: all), e.g. uniform,gripmap")
+    sc.add_argument("--out", default=None, help="directory for the result JSON (with logs) and the plots")
+    sc.add_argument("--no-plots", action="store_true", help="with --out: only the JSON")
+    sc.add_argument("--data", default=None, help="data directory for data: track paths (default $GRIPRACE_DATA or ../shared/data)")
+    sc.add_argument("--json", action="store_true", help="print one JSON object (metrics of every run, no logs)")
+    sc.add_argument("--check", action="store_true", help="exit 1 unless the paper's Las Vegas result holds (runs uniform and gripmap)")
+    sc.set_defaults(func=cmd_scenario)
+    d = sub.add_parser("map", help="build the demo GripMap on a built-in track and render it")
     d.add_argument("--track", default="lvms_oval", help="built-in track (default: lvms_oval)")
     d.add_argument("--out", default="gripmap.png", help="PNG to write (default: gripmap.png)")
     d.add_argument("--s-dim", type=int, default=None, help=f"cells along s (default: length/{DEMO_DS:g} m)")
     d.add_argument("--n-dim", type=int, default=32, help="cells per side across the track (default: 32)")
     d.add_argument("--width", type=int, default=1200, help="image width in px")
     d.add_argument("--height", type=int, default=900, help="image height in px")
-    d.set_defaults(func=cmd_demo)
+    d.set_defaults(func=cmd_map)
     t = sub.add_parser("tracks", help="list the built-in tracks")
     t.set_defaults(func=cmd_tracks)
     gg = sub.add_parser("gg", help="generate the g-g-g-v tables of a vehicle (.npy)")

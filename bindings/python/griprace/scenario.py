@@ -1,0 +1,130 @@
+"""Scenarios: declarative race set-ups (TOML) run by the built-in planner agents.
+
+A scenario names a track, the ground-truth GripMap, the cars (model, start, racing-line offset,
+planner options) and its *runs*, which differ only in what the planners believe (``"none"``:
+no GripMap, ``"truth"``: the true map, or a map spec). The format is documented in the Rust
+crate (``griprace_agents::scenario``) and by the shipped files in ``tracks/scenarios/``::
+
+    import griprace.scenario as gs
+    sc = gs.Scenario.load("lvms-outside-pass")       # shipped name, or a path to a .toml
+    result = sc.run()                                # every run; or sc.run(["gripmap"])
+    for r in result["runs"]:
+        print(r["belief"], r["spun"], r["peak_true_utilisation"], r["passed"])
+
+Results are plain dicts (JSON-ready): ``{"scenario", "description", "track", "runs": [...]}``;
+each run holds its metrics and the per-car logs (``cars``). Same scenario, same numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from ._core import GripMap, ScenarioCore, Track, builtin_scenarios
+
+__all__ = ["Scenario", "builtin_scenarios", "default_data_dir", "METRIC_KEYS"]
+
+#: The metrics of a run, in the order the CLI prints them.
+METRIC_KEYS = (
+    "spun",
+    "peak_true_utilisation",
+    "peak_belief_utilisation",
+    "entry_speed_mps",
+    "turn_n_min",
+    "turn_n_mean",
+    "passed",
+    "position_start",
+    "position_end",
+    "slides",
+    "contacts",
+    "sim_time",
+)
+
+
+def default_data_dir() -> Path | None:
+    """``$GRIPRACE_DATA``, else ``../shared/data`` from the working directory if it exists."""
+    env = os.environ.get("GRIPRACE_DATA")
+    if env:
+        return Path(env)
+    p = Path("..") / "shared" / "data"
+    return p if p.is_dir() else None
+
+
+class Scenario:
+    """A loaded scenario (track and ground truth built)."""
+
+    def __init__(self, core: ScenarioCore) -> None:
+        self.core = core
+
+    @staticmethod
+    def load(name_or_path: str | os.PathLike[str], data_dir: str | os.PathLike[str] | None = None) -> Scenario:
+        """A shipped scenario by name, or a ``.toml`` file; ``data_dir`` is where ``data:`` track
+        paths point (default :func:`default_data_dir`). Bad files raise ``ValueError`` naming
+        the file, line and field; missing ones ``FileNotFoundError``."""
+        d = data_dir if data_dir is not None else default_data_dir()
+        return Scenario(ScenarioCore.load(os.fspath(name_or_path), None if d is None else Path(d)))
+
+    @staticmethod
+    def from_toml(text: str, origin: str = "<text>", base_dir: str | os.PathLike[str] | None = None,
+                  data_dir: str | os.PathLike[str] | None = None) -> Scenario:
+        """A scenario from TOML text (see :meth:`load`)."""
+        d = data_dir if data_dir is not None else default_data_dir()
+        return Scenario(ScenarioCore.from_toml(text, origin, None if base_dir is None else Path(base_dir),
+                                               None if d is None else Path(d)))
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return self.core.name
+
+    @property
+    def description(self) -> str:
+        """What it shows."""
+        return self.core.description
+
+    @property
+    def runs(self) -> list[str]:
+        """The names of its runs (the ``belief`` of each result)."""
+        return list(self.core.runs)
+
+    @property
+    def cars(self) -> list[str]:
+        """The names of its cars."""
+        return list(self.core.cars)
+
+    @property
+    def track(self) -> Track:
+        """The track."""
+        return self.core.track
+
+    @property
+    def truth(self) -> GripMap:
+        """The ground-truth GripMap."""
+        return self.core.truth
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The scenario with every default filled in."""
+        return dict(json.loads(self.core.config_json))
+
+    def run(self, runs: Sequence[str] | None = None,
+            progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+        """Runs ``runs`` (default: all, in file order); ``progress(name, k, total)`` is called
+        before each. Unknown run names raise ``ValueError`` before anything runs."""
+        names = list(self.runs if runs is None else runs)
+        for n in names:
+            if n not in self.runs:
+                raise ValueError(f"scenario {self.name!r} has no run {n!r} (runs: {self.runs})")
+        out = []
+        for k, n in enumerate(names):
+            if progress is not None:
+                progress(n, k, len(names))
+            out.append(json.loads(self.core.run_json(n)))
+        return {
+            "scenario": self.name,
+            "description": self.description,
+            "track": self.track.name,
+            "runs": out,
+        }

@@ -1,0 +1,152 @@
+//! `ScenarioCore`: a scenario (`griprace_agents::scenario`) loaded, prepared and run from
+//! Python. Translation only: results leave as JSON text.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+
+use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
+
+use crate::errors::{PyResultExt, guard, value_error};
+use crate::gripmap::PyGripMap;
+use crate::track::PyTrack;
+
+/// A prepared scenario: its track, ground truth and cars built, ready to run.
+#[pyclass(name = "ScenarioCore", module = "griprace._core", frozen)]
+pub struct PyScenario {
+    inner: Arc<Prepared>,
+}
+
+fn prepare(py: Python<'_>, sc: Scenario, paths: Paths) -> PyResult<PyScenario> {
+    let p = py
+        .detach(|| guard("ScenarioCore", || Prepared::new(sc, &paths, None)))?
+        .py()?;
+    Ok(PyScenario { inner: Arc::new(p) })
+}
+
+#[pymethods]
+impl PyScenario {
+    /// A shipped scenario by name, or a scenario file (a path ending in `.toml`); `data_dir`:
+    /// where `data:` track paths point (default `$GRIPRACE_DATA`).
+    #[staticmethod]
+    #[pyo3(signature = (name_or_path, data_dir = None))]
+    fn load(py: Python<'_>, name_or_path: &str, data_dir: Option<PathBuf>) -> PyResult<Self> {
+        let path = PathBuf::from(name_or_path);
+        let (sc, base) = if name_or_path.ends_with(".toml") || path.is_file() {
+            let sc = Scenario::load(&path).py()?;
+            (sc, path.parent().map(|p| p.to_path_buf()))
+        } else {
+            (scenario::builtin(name_or_path).py()?, None)
+        };
+        prepare(
+            py,
+            sc,
+            Paths {
+                base,
+                data: data_dir,
+            },
+        )
+    }
+
+    /// A scenario from TOML text; `origin` names it in errors; relative track paths are read
+    /// from `base_dir`.
+    #[staticmethod]
+    #[pyo3(signature = (text, origin = "<text>", base_dir = None, data_dir = None))]
+    fn from_toml(
+        py: Python<'_>,
+        text: &str,
+        origin: &str,
+        base_dir: Option<PathBuf>,
+        data_dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let sc = Scenario::from_toml(text, origin).py()?;
+        prepare(
+            py,
+            sc,
+            Paths {
+                base: base_dir,
+                data: data_dir,
+            },
+        )
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.scenario().name.clone()
+    }
+
+    /// What it shows.
+    #[getter]
+    fn description(&self) -> String {
+        self.inner.scenario().description.clone()
+    }
+
+    /// The track it names (as written in the file).
+    #[getter]
+    fn track_spec(&self) -> String {
+        self.inner.scenario().track.clone()
+    }
+
+    /// The names of its runs.
+    #[getter]
+    fn runs(&self) -> Vec<String> {
+        self.inner
+            .scenario()
+            .runs
+            .iter()
+            .map(|r| r.name.clone())
+            .collect()
+    }
+
+    /// The names of its cars.
+    #[getter]
+    fn cars(&self) -> Vec<String> {
+        self.inner
+            .scenario()
+            .cars
+            .iter()
+            .map(|c| c.name.clone())
+            .collect()
+    }
+
+    /// The scenario (every default filled in) as JSON.
+    #[getter]
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(self.inner.scenario()).map_err(|e| value_error(e.to_string()))
+    }
+
+    /// The track.
+    #[getter]
+    fn track(&self) -> PyTrack {
+        PyTrack {
+            inner: Arc::new(self.inner.track().clone()),
+        }
+    }
+
+    /// The ground-truth GripMap.
+    #[getter]
+    fn truth(&self) -> PyGripMap {
+        PyGripMap {
+            inner: Arc::new(self.inner.truth().clone()),
+        }
+    }
+
+    /// Runs `run` (one of `runs`) and returns its result as JSON (metrics and logs). The GIL
+    /// is released while it runs.
+    fn run_json(&self, py: Python<'_>, run: &str) -> PyResult<String> {
+        let p = self.inner.clone();
+        let run = run.to_string();
+        let r = py
+            .detach(|| guard("ScenarioCore.run", || p.run(&run, &mut |_| {})))?
+            .py()?;
+        serde_json::to_string(&r).map_err(|e| value_error(e.to_string()))
+    }
+}
+
+/// The names of the shipped scenarios.
+#[pyfunction]
+pub fn builtin_scenarios() -> Vec<&'static str> {
+    scenario::builtin_names()
+}

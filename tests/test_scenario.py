@@ -1,0 +1,129 @@
+"""Scenarios from Python and the command line: the shipped files load and run, the Las Vegas
+scenario shows the paper's result, `--json` has the documented shape, bad files fail clearly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import griprace
+from griprace.scenario import Scenario, builtin_scenarios
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "griprace.cli", *args], capture_output=True, text=True,
+                          timeout=600)
+
+
+@pytest.fixture(scope="module")
+def lvms_result():
+    return Scenario.load("lvms-outside-pass").run()
+
+
+def test_shipped_scenarios_are_the_files_in_tracks():
+    files = sorted(p.stem for p in (REPO / "tracks" / "scenarios").glob("*.toml"))
+    assert sorted(builtin_scenarios()) == files and "lvms-outside-pass" in files
+
+
+def test_each_shipped_scenario_loads_and_runs_briefly(tmp_path):
+    for name in builtin_scenarios():
+        text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
+        text = "\n".join("duration = 0.3" if ln.startswith("duration =") else ln for ln in text.splitlines())
+        sc = Scenario.from_toml(text, f"{name} (short)")
+        res = sc.run()
+        assert [r["belief"] for r in res["runs"]] == sc.runs
+        for r in res["runs"]:
+            assert r["sim_time"] == pytest.approx(0.3, abs=0.02)
+            assert {c["name"] for c in r["cars"]} == set(sc.cars)
+
+
+def test_lvms_outside_pass_shows_the_papers_result(lvms_result):
+    runs = {r["belief"]: r for r in lvms_result["runs"]}
+    u, g = runs["uniform"], runs["gripmap"]
+    assert u["spun"] or u["peak_true_utilisation"] > 1.3, u
+    assert not g["spun"] and g["peak_true_utilisation"] <= 1.0, g
+    assert u["turn_n_min"] < g["turn_n_min"]  # without the map it went out into the dust
+
+
+def test_scenario_run_is_reproducible(lvms_result):
+    again = Scenario.load("lvms-outside-pass").run(["gripmap"])
+    assert again["runs"][0] == [r for r in lvms_result["runs"] if r["belief"] == "gripmap"][0]
+
+
+def test_cli_json_has_the_documented_shape(tmp_path):
+    r = cli("scenario", "run", "lvms-outside-pass", "--json", "--out", str(tmp_path), "--no-plots")
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)
+    assert obj["scenario"] == "lvms-outside-pass"
+    assert [x["belief"] for x in obj["runs"]] == ["uniform", "gripmap"]
+    for x in obj["runs"]:
+        assert isinstance(x["spun"], bool) and isinstance(x["passed"], bool)
+        assert isinstance(x["peak_true_utilisation"], float) and isinstance(x["entry_speed_mps"], float)
+        assert "cars" not in x  # the logs go to the file
+    full = json.loads((tmp_path / "lvms-outside-pass.json").read_text())
+    assert len(full["runs"][0]["cars"][0]["t"]) > 100
+
+
+def test_cli_check_and_demo_write_plots(tmp_path):
+    r = cli("demo", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "reproduced" in r.stdout and "NOT" not in r.stdout
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 5 and all((tmp_path / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
+    r = cli("scenario", "run", "lvms-outside-pass", "--belief", "gripmap", "--check")
+    assert r.returncode == 1 and "uniform" in r.stderr  # the check needs both runs
+
+
+def test_cli_list_and_unknown_names():
+    r = cli("scenario", "list")
+    assert r.returncode == 0 and "lvms-outside-pass" in r.stdout
+    r = cli("scenario", "run", "no-such-scenario")
+    assert r.returncode == 2 and "no-such-scenario" in r.stderr
+    r = cli("scenario", "run", "lvms-outside-pass", "--belief", "psychic")
+    assert r.returncode == 2 and "psychic" in r.stderr
+
+
+GOOD = """
+name = "t"
+version = 1
+track = "lvms_oval"
+duration = 1.0
+[truth]
+kind = "uniform"
+theta = 1.0
+[[car]]
+name = "a"
+start = { s = 100.0, n = 0.0, speed = 40.0 }
+[[run]]
+name = "r"
+"""
+
+
+@pytest.mark.parametrize(
+    ("edit", "exc", "needles"),
+    [
+        (("duration = 1.0", "duration = 1.0\ncolour = 3"), ValueError, ["bad.toml", "colour", "line"]),
+        (("speed = 40.0", "speed = 400.0"), ValueError, ["start.speed"]),
+        (("n = 0.0", "n = 30.0"), ValueError, ["off the track"]),
+        (("name = \"r\"", "name = \"r\"\nbeliefs = { b = \"truth\" }"), ValueError, ["no car"]),
+        (("track = \"lvms_oval\"", "track = \"nowhere.csv\""), FileNotFoundError, ["nowhere.csv"]),
+        (("theta = 1.0", "theta = 1.0\npeak = 2.0"), ValueError, ["peak"]),
+    ],
+)
+def test_malformed_scenarios_are_rejected(edit, exc, needles):
+    with pytest.raises(exc) as e:
+        Scenario.from_toml(GOOD.replace(*edit), "bad.toml")
+    for n in needles:
+        assert n in str(e.value), str(e.value)
+
+
+def test_missing_file_is_file_not_found(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        Scenario.load(tmp_path / "absent.toml")
+    assert griprace.ScenarioCore is not None
