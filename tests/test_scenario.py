@@ -4,6 +4,7 @@ scenario shows the paper's result, `--json` has the documented shape, bad files 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import griprace
-from griprace.scenario import Scenario, builtin_scenarios
+from griprace.scenario import Scenario, builtin_scenarios, default_data_dir
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -34,12 +35,18 @@ def test_shipped_scenarios_are_the_files_in_tracks():
 def test_each_shipped_scenario_loads_and_runs_briefly(tmp_path):
     for name in builtin_scenarios():
         text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
+        if 'track = "data:' in text and default_data_dir() is None and not os.environ.get("CI"):
+            continue  # real-data scenario, no data here (under CI the load below fails instead)
         text = "\n".join("duration = 0.3" if ln.startswith("duration =") else ln for ln in text.splitlines())
         sc = Scenario.from_toml(text, f"{name} (short)")
         res = sc.run()
         assert [r["belief"] for r in res["runs"]] == sc.runs
+        offline_only = (sc.config.get("raceline") or {}).get("flying_lap") is False
         for r in res["runs"]:
-            assert r["sim_time"] == pytest.approx(0.3, abs=0.02)
+            if offline_only:  # a raceline scenario without the flying lap: the OCP's lap time only
+                assert r["sim_time"] == 0.0 and r["offline_lap_time_s"] > 0.0
+            else:
+                assert r["sim_time"] == pytest.approx(0.3, abs=0.02)
             assert {c["name"] for c in r["cars"]} == set(sc.cars)
 
 
@@ -49,6 +56,18 @@ def test_lvms_outside_pass_shows_the_papers_result(lvms_result):
     assert u["spun"] or u["peak_true_utilisation"] > 1.3, u
     assert not g["spun"] and g["peak_true_utilisation"] <= 1.0, g
     assert u["turn_n_min"] < g["turn_n_min"]  # without the map it went out into the dust
+
+
+def test_yas_lap_gain_is_near_the_papers(tmp_path):
+    """The paper's Yas Marina comparison (real data): the 75-100 % GripMap raceline beats the
+    uniform-75 % one offline by about the paper's 5.2 %."""
+    if default_data_dir() is None:
+        if os.environ.get("CI"):
+            pytest.fail("test data (../shared/data or $GRIPRACE_DATA) missing under CI")
+        pytest.skip("test data missing")
+    runs = {r["belief"]: r for r in Scenario.load("yas-lap").run()["runs"]}
+    u, g = runs["uniform"]["offline_lap_time_s"], runs["gripmap"]["offline_lap_time_s"]
+    assert 0.02 < (u - g) / u < 0.12, (u, g)
 
 
 def test_scenario_run_is_reproducible(lvms_result):

@@ -58,7 +58,7 @@ use crate::raceline::{RacelineOptions, speed_profile};
 pub const FORMAT_VERSION: u32 = 1;
 
 /// The shipped scenarios (`tracks/scenarios/*.toml`), embedded: (name, TOML text).
-pub const BUILTIN: [(&str, &str); 3] = [
+pub const BUILTIN: [(&str, &str); 4] = [
     (
         "lvms-outside-pass",
         include_str!("../../tracks/scenarios/lvms-outside-pass.toml"),
@@ -70,6 +70,10 @@ pub const BUILTIN: [(&str, &str); 3] = [
     (
         "road-course-overtake",
         include_str!("../../tracks/scenarios/road-course-overtake.toml"),
+    ),
+    (
+        "yas-lap",
+        include_str!("../../tracks/scenarios/yas-lap.toml"),
     ),
 ];
 
@@ -138,6 +142,38 @@ pub struct Scenario {
     /// World steps between two rows of the logs (5).
     #[serde(default = "default_log_every")]
     pub log_every: usize,
+    /// A raceline scenario: each run first optimises the ego's minimum-lap-time raceline
+    /// under its belief (the offline OCP), then the ego drives it for a flying lap on the
+    /// ground truth (its planner follows that line); the run ends after the first full lap.
+    #[serde(default)]
+    pub raceline: Option<RacelineDef>,
+}
+
+fn default_raceline_ds() -> f64 {
+    4.0
+}
+fn default_raceline_margin() -> f64 {
+    0.1
+}
+
+/// The offline raceline of a raceline scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RacelineDef {
+    /// Node spacing [m] (4).
+    #[serde(default = "default_raceline_ds")]
+    pub ds: f64,
+    /// Relative margin on the g-g-g-v limits (0.1, the reference OCP's).
+    #[serde(default = "default_raceline_margin")]
+    pub gg_margin: f64,
+    /// Drive the line for a flying lap after the optimisation (true); false: the run reports
+    /// the offline lap time only and simulates nothing.
+    #[serde(default = "yes")]
+    pub flying_lap: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// Where a car starts.
@@ -306,6 +342,12 @@ pub struct RunResult {
     pub sim_time: f64,
     /// Planning cycles of its agent.
     pub plan_cycles: u64,
+    /// Raceline scenarios: the offline raceline's lap time under the belief [s].
+    pub offline_lap_time_s: Option<f64>,
+    /// Raceline scenarios: the OCP's wall time [s].
+    pub offline_solve_time_s: Option<f64>,
+    /// The ego's first full lap on the ground truth [s] (none: no full lap in the run).
+    pub flying_lap_time_s: Option<f64>,
     /// The logs of every car.
     pub cars: Vec<CarLog>,
 }
@@ -360,6 +402,22 @@ impl Scenario {
             return Err(Error::invalid(format!(
                 "log_every = {} must lie in [1, 100000]",
                 self.log_every
+            )));
+        }
+        if let Some(r) = &self.raceline
+            && !(r.ds.is_finite() && (0.5..=20.0).contains(&r.ds))
+        {
+            return Err(Error::invalid(format!(
+                "raceline.ds = {} must lie in [0.5, 20] m",
+                r.ds
+            )));
+        }
+        if let Some(r) = &self.raceline
+            && !(r.gg_margin.is_finite() && (0.0..=0.5).contains(&r.gg_margin))
+        {
+            return Err(Error::invalid(format!(
+                "raceline.gg_margin = {} must lie in [0, 0.5]",
+                r.gg_margin
             )));
         }
         if self.cars.is_empty() || self.cars.len() > 64 {
@@ -625,6 +683,21 @@ impl Prepared {
         })
     }
 
+    /// The planner agent of car `i` (`c`) following `line`.
+    fn agent(&self, world: &World, i: usize, c: &CarDef, line: RacingLine) -> Result<PlannerAgent> {
+        let acfg = AgentConfig {
+            period: c.period,
+            ..AgentConfig::default()
+        };
+        let gg = if c.gg_margin > 0.0 {
+            GgLookup::new(&self.tables, c.gg_margin, Edge::Clamp)?
+        } else {
+            self.gg.clone()
+        };
+        PlannerAgent::new(world, i, line, gg, c.planner.clone(), acfg)
+            .map_err(|e| Error::invalid(format!("car {:?}: {e}", c.name)))
+    }
+
     /// Runs `run` (a run name of the scenario); `progress(t)` is called about every simulated
     /// second.
     pub fn run(&self, run: &str, progress: &mut dyn FnMut(f64)) -> Result<RunResult> {
@@ -674,8 +747,33 @@ impl Prepared {
             specs,
         )?;
         world.reset(Some(sc.seed))?;
+        let ego = match &sc.metrics.ego {
+            Some(name) => sc.cars.iter().position(|c| &c.name == name).unwrap_or(0),
+            None => 0,
+        };
+        let mut offline = None;
         let mut agents = Vec::with_capacity(sc.cars.len());
         for (i, c) in sc.cars.iter().enumerate() {
+            if let (Some(rd), true) = (&sc.raceline, i == ego) {
+                let opts = RacelineOptions {
+                    ds: rd.ds,
+                    gg_margin: rd.gg_margin,
+                    v_max: Some(c.planner.v_max),
+                    ..RacelineOptions::default()
+                };
+                let line = crate::raceline::optimize(
+                    &self.track,
+                    &self.tables,
+                    beliefs[i].as_deref(),
+                    &params,
+                    &opts,
+                )
+                .map_err(|e| Error::invalid(format!("car {:?} offline raceline: {e}", c.name)))?;
+                offline = Some((line.lap_time, line.solve_time_s));
+                let rl = RacingLine::new(&self.track, &line)?;
+                agents.push(Some(self.agent(&world, i, c, rl)?));
+                continue;
+            }
             let opts = RacelineOptions {
                 ds: 2.0,
                 v_max: Some(c.planner.v_max),
@@ -699,24 +797,8 @@ impl Prepared {
             )
             .map_err(|e| Error::invalid(format!("car {:?} racing line: {e}", c.name)))?;
             let rl = RacingLine::new(&self.track, &line)?;
-            let acfg = AgentConfig {
-                period: c.period,
-                ..AgentConfig::default()
-            };
-            let gg = if c.gg_margin > 0.0 {
-                GgLookup::new(&self.tables, c.gg_margin, Edge::Clamp)?
-            } else {
-                self.gg.clone()
-            };
-            agents.push(Some(
-                PlannerAgent::new(&world, i, rl, gg, c.planner.clone(), acfg)
-                    .map_err(|e| Error::invalid(format!("car {:?}: {e}", c.name)))?,
-            ));
+            agents.push(Some(self.agent(&world, i, c, rl)?));
         }
-        let ego = match &sc.metrics.ego {
-            Some(name) => sc.cars.iter().position(|c| &c.name == name).unwrap_or(0),
-            None => 0,
-        };
         let mut logs: Vec<CarLog> = sc
             .cars
             .iter()
@@ -730,11 +812,15 @@ impl Prepared {
         }
         let position = |w: &World| w.race().order().iter().position(|&i| i == ego).unwrap_or(0) + 1;
         let position_start = position(&world);
-        let steps = (sc.duration / sc.dt).round() as usize;
+        let steps = match &sc.raceline {
+            Some(r) if !r.flying_lap => 0,
+            _ => (sc.duration / sc.dt).round() as usize,
+        };
         let mut commands: Vec<Command> = Vec::with_capacity(sc.cars.len());
         let (mut peak_t, mut peak_b) = (0.0_f64, 0.0_f64);
         let (mut slides, mut contacts, mut off_s) = (0u32, 0u32, 0.0);
         let mut spin_time = None;
+        let mut flying = None;
         let mut entry_speed = None;
         let (mut n_min, mut n_max, mut n_sum, mut n_cnt) =
             (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
@@ -755,6 +841,9 @@ impl Prepared {
             }
             for e in world.events() {
                 match e.kind {
+                    EventKind::Lap { time, .. } if e.car == ego && flying.is_none() => {
+                        flying = Some(time)
+                    }
                     EventKind::SlideStart if e.car == ego => slides += 1,
                     EventKind::Collision { other, .. } if e.car == ego || other == ego => {
                         contacts += 1
@@ -774,7 +863,8 @@ impl Prepared {
                 }
             }
             prev_s = sig.s;
-            let last = k + 1 == steps || sig.spun;
+            let lap_done = sc.raceline.is_some() && flying.is_some();
+            let last = k + 1 == steps || sig.spun || lap_done;
             if (k + 1) % sc.log_every == 0 || last {
                 for (i, l) in logs.iter_mut().enumerate() {
                     l.push(&world, i);
@@ -786,6 +876,9 @@ impl Prepared {
             }
             if sig.spun {
                 spin_time = Some(world.time());
+                break;
+            }
+            if lap_done {
                 break;
             }
         }
@@ -819,6 +912,9 @@ impl Prepared {
             off_track_s: off_s,
             sim_time: world.time(),
             plan_cycles: agents[ego].as_ref().map_or(0, |a| a.cycles()),
+            offline_lap_time_s: offline.map(|o| o.0),
+            offline_solve_time_s: offline.map(|o| o.1),
+            flying_lap_time_s: flying,
             cars: logs,
         })
     }

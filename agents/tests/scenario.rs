@@ -3,8 +3,19 @@
 
 use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
+#[path = "../../env-core/tests/common/mod.rs"]
+mod common;
+
+/// Shipped scenarios read `data:` tracks from the test data (a CI run without it fails).
+fn paths() -> Paths {
+    Paths {
+        base: None,
+        data: common::data_dir(),
+    }
+}
+
 fn prepared(name: &str) -> Prepared {
-    Prepared::new(scenario::builtin(name).unwrap(), &Paths::default(), None).unwrap()
+    Prepared::new(scenario::builtin(name).unwrap(), &paths(), None).unwrap()
 }
 
 /// The paper's Las Vegas incident on the built-in oval: without the GripMap the ego tries the
@@ -51,13 +62,25 @@ fn a_run_is_deterministic() {
 
 #[test]
 fn every_shipped_scenario_loads_and_runs_briefly() {
+    let data = paths();
     for name in scenario::builtin_names() {
         let mut sc = scenario::builtin(name).unwrap();
+        if sc.track.starts_with("data:") && data.data.is_none() {
+            continue; // no data here (and not CI: data_dir panics under CI)
+        }
         sc.duration = 0.5;
-        let p = Prepared::new(sc, &Paths::default(), None).unwrap();
+        if let Some(r) = sc.raceline.as_mut() {
+            r.ds = 20.0; // a coarse line: this test only checks that it runs
+        }
+        let p = Prepared::new(sc, &data, None).unwrap();
         for run in p.scenario().runs.clone() {
             let r = p.run(&run.name, &mut |_| {}).unwrap();
-            assert!(r.sim_time > 0.4, "{name}/{}: {}", run.name, r.sim_time);
+            match &p.scenario().raceline {
+                Some(rd) if !rd.flying_lap => {
+                    assert!(r.offline_lap_time_s.is_some() && r.sim_time == 0.0)
+                }
+                _ => assert!(r.sim_time > 0.4, "{name}/{}: {}", run.name, r.sim_time),
+            }
         }
     }
 }
@@ -137,4 +160,24 @@ fn malformed_scenarios_are_rejected_with_clear_errors() {
             assert!(e.contains(n), "{e:?} lacks {n:?}");
         }
     }
+}
+
+/// The paper's Yas Marina result as a scenario: the GripMap raceline is faster offline than
+/// the uniform-75 % one, by about the paper's 5.2 %.
+#[test]
+fn yas_lap_gripmap_beats_uniform() {
+    if common::data_dir().is_none() {
+        return;
+    }
+    let p = prepared("yas-lap");
+    let u = p.run("uniform", &mut |_| {}).unwrap();
+    let g = p.run("gripmap", &mut |_| {}).unwrap();
+    let (uo, go) = (u.offline_lap_time_s.unwrap(), g.offline_lap_time_s.unwrap());
+    let gain = (uo - go) / uo;
+    println!(
+        "yas-lap: offline {uo:.3} / {go:.3} s, gain {:.2} %",
+        100.0 * gain
+    );
+    assert!((0.02..0.12).contains(&gain), "offline gain {gain}");
+    assert!(u.flying_lap_time_s.is_none() && u.sim_time == 0.0);
 }

@@ -173,8 +173,12 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
     if args.action == "list":
         for name in builtin_scenarios():
-            sc = Scenario.load(name)
-            print(f"{name:<24} runs {','.join(sc.runs):<20} {sc.description}")
+            try:
+                sc = Scenario.load(name, data_dir=args.data)
+            except (ValueError, OSError) as e:  # e.g. a real-data track without the data
+                print(f"{name:<24} (cannot load here: {e})")
+                continue
+            print(f"{name:<24} runs {','.join(sc.runs):<24} {sc.description}")
         return 0
     if not args.name:
         raise ValueError("scenario run: give a scenario name or file (see `griprace scenario list`)")
