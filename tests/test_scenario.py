@@ -42,9 +42,13 @@ def test_each_shipped_scenario_loads_and_runs_briefly(tmp_path):
         res = sc.run()
         assert [r["belief"] for r in res["runs"]] == sc.runs
         offline_only = (sc.config.get("raceline") or {}).get("flying_lap") is False
+        bench = sc.config.get("planner_bench") is not None
         for r in res["runs"]:
             if offline_only:  # a raceline scenario without the flying lap: the OCP's lap time only
                 assert r["sim_time"] == 0.0 and r["offline_lap_time_s"] > 0.0
+            elif bench:  # a planner benchmark: cycle times, nothing simulated
+                assert r["sim_time"] == 0.0 and r["cycle_ms_with_gripmap"] > 0.0
+                assert r["overhead_ratio"] > 0.5
             else:
                 assert r["sim_time"] == pytest.approx(0.3, abs=0.02)
             assert {c["name"] for c in r["cars"]} == set(sc.cars)

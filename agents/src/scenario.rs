@@ -51,14 +51,15 @@ use griprace_env_core::world::{CarSpec, Command, EventKind, World, WorldConfig};
 
 use crate::agent::{AgentConfig, PlannerAgent, step_agents};
 use crate::env::{MapSpec, av21_tables, load_track};
-use crate::planner::{PlannerConfig, RacingLine};
+use crate::planner::bench::{PlannerBench, time_cycles};
+use crate::planner::{EgoState, Opponent, PlannerConfig, Prediction, RacingLine};
 use crate::raceline::{RacelineOptions, speed_profile};
 
 /// The scenario format version this build reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// The shipped scenarios (`tracks/scenarios/*.toml`), embedded: (name, TOML text).
-pub const BUILTIN: [(&str, &str); 4] = [
+pub const BUILTIN: [(&str, &str); 5] = [
     (
         "lvms-outside-pass",
         include_str!("../../tracks/scenarios/lvms-outside-pass.toml"),
@@ -66,6 +67,10 @@ pub const BUILTIN: [(&str, &str); 4] = [
     (
         "oval-pack",
         include_str!("../../tracks/scenarios/oval-pack.toml"),
+    ),
+    (
+        "planner-overhead",
+        include_str!("../../tracks/scenarios/planner-overhead.toml"),
     ),
     (
         "road-course-overtake",
@@ -147,6 +152,21 @@ pub struct Scenario {
     /// ground truth (its planner follows that line); the run ends after the first full lap.
     #[serde(default)]
     pub raceline: Option<RacelineDef>,
+    /// A planner benchmark: each run times the ego's planning cycle from the start state (the
+    /// other cars as constant-speed opponents) with its belief map's look-ups against θ ≡ 1,
+    /// interleaved; nothing is simulated.
+    #[serde(default)]
+    pub planner_bench: Option<PlannerBenchDef>,
+}
+
+/// The timing of a planner-benchmark scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerBenchDef {
+    /// Alternations of the two variants.
+    pub rounds: usize,
+    /// Cycles per variant and round.
+    pub per_round: usize,
 }
 
 fn default_raceline_ds() -> f64 {
@@ -348,6 +368,14 @@ pub struct RunResult {
     pub offline_solve_time_s: Option<f64>,
     /// The ego's first full lap on the ground truth [s] (none: no full lap in the run).
     pub flying_lap_time_s: Option<f64>,
+    /// Planner benchmarks: the median cycle with the belief map's look-ups [ms].
+    pub cycle_ms_with_gripmap: Option<f64>,
+    /// Planner benchmarks: the median cycle with θ ≡ 1 [ms].
+    pub cycle_ms_without_gripmap: Option<f64>,
+    /// Planner benchmarks: the median of the paired rounds' ratios (with / without).
+    pub overhead_ratio: Option<f64>,
+    /// Planner benchmarks: candidates × points per cycle.
+    pub candidates_points: Option<(usize, usize)>,
     /// The logs of every car.
     pub cars: Vec<CarLog>,
 }
@@ -419,6 +447,19 @@ impl Scenario {
                 "raceline.gg_margin = {} must lie in [0, 0.5]",
                 r.gg_margin
             )));
+        }
+        if let Some(b) = &self.planner_bench
+            && !((1..=10_000).contains(&b.rounds) && (1..=10_000).contains(&b.per_round))
+        {
+            return Err(Error::invalid(format!(
+                "planner_bench: rounds = {} and per_round = {} must lie in [1, 10000]",
+                b.rounds, b.per_round
+            )));
+        }
+        if self.raceline.is_some() && self.planner_bench.is_some() {
+            return Err(Error::invalid(
+                "a scenario is a race, a raceline ([raceline]) or a planner benchmark ([planner_bench]), not both",
+            ));
         }
         if self.cars.is_empty() || self.cars.len() > 64 {
             return Err(Error::invalid(format!(
@@ -698,6 +739,58 @@ impl Prepared {
             .map_err(|e| Error::invalid(format!("car {:?}: {e}", c.name)))
     }
 
+    /// Times the ego's planner from the world's current state (see [`PlannerBenchDef`]).
+    fn bench_planner(
+        &self,
+        world: &World,
+        agents: &mut [Option<PlannerAgent>],
+        ego: usize,
+        b: &PlannerBenchDef,
+    ) -> Result<PlannerBench> {
+        let sig = *world.car(ego).signals();
+        let state = EgoState::from_velocity_frame(
+            &self.track,
+            sig.s,
+            sig.n,
+            sig.speed,
+            sig.chi,
+            sig.ax,
+            sig.ay,
+        );
+        let opps: Vec<Opponent> = (0..world.n_cars())
+            .filter(|&j| j != ego)
+            .map(|j| {
+                let p = world.car(j).pose();
+                let (length, width) = world.car(j).footprint();
+                Opponent {
+                    prediction: Prediction::ConstantSpeed {
+                        s: p.s,
+                        n: p.n,
+                        v: p.v_t,
+                    },
+                    length,
+                    width,
+                }
+            })
+            .collect();
+        let map = world.belief(ego).unwrap_or(world.truth());
+        let agent = agents[ego]
+            .as_mut()
+            .ok_or_else(|| Error::invalid("planner_bench: the ego has no planner"))?;
+        let cfg = agent.planner().config().clone();
+        let (cands, points) = (cfg.candidates(), cfg.num_samples);
+        time_cycles(
+            agent.planner_mut(),
+            map,
+            &state,
+            &opps,
+            b.rounds,
+            b.per_round,
+            cands,
+            points,
+        )
+    }
+
     /// Runs `run` (a run name of the scenario); `progress(t)` is called about every simulated
     /// second.
     pub fn run(&self, run: &str, progress: &mut dyn FnMut(f64)) -> Result<RunResult> {
@@ -812,8 +905,13 @@ impl Prepared {
         }
         let position = |w: &World| w.race().order().iter().position(|&i| i == ego).unwrap_or(0) + 1;
         let position_start = position(&world);
-        let steps = match &sc.raceline {
-            Some(r) if !r.flying_lap => 0,
+        let bench = match &sc.planner_bench {
+            Some(b) => Some(self.bench_planner(&world, &mut agents, ego, b)?),
+            None => None,
+        };
+        let steps = match (&sc.raceline, bench.is_some()) {
+            (_, true) => 0,
+            (Some(r), _) if !r.flying_lap => 0,
             _ => (sc.duration / sc.dt).round() as usize,
         };
         let mut commands: Vec<Command> = Vec::with_capacity(sc.cars.len());
@@ -915,6 +1013,10 @@ impl Prepared {
             offline_lap_time_s: offline.map(|o| o.0),
             offline_solve_time_s: offline.map(|o| o.1),
             flying_lap_time_s: flying,
+            cycle_ms_with_gripmap: bench.as_ref().map(|b| b.cycle_ms_with_gripmap),
+            cycle_ms_without_gripmap: bench.as_ref().map(|b| b.cycle_ms_without_gripmap),
+            overhead_ratio: bench.as_ref().map(|b| b.overhead_ratio),
+            candidates_points: bench.as_ref().map(|b| (b.candidates, b.points)),
             cars: logs,
         })
     }

@@ -72,12 +72,20 @@ fn every_shipped_scenario_loads_and_runs_briefly() {
         if let Some(r) = sc.raceline.as_mut() {
             r.ds = 20.0; // a coarse line: this test only checks that it runs
         }
+        if let Some(b) = sc.planner_bench.as_mut() {
+            (b.rounds, b.per_round) = (2, 2);
+        }
         let p = Prepared::new(sc, &data, None).unwrap();
         for run in p.scenario().runs.clone() {
             let r = p.run(&run.name, &mut |_| {}).unwrap();
-            match &p.scenario().raceline {
-                Some(rd) if !rd.flying_lap => {
+            match (&p.scenario().raceline, &p.scenario().planner_bench) {
+                (Some(rd), _) if !rd.flying_lap => {
                     assert!(r.offline_lap_time_s.is_some() && r.sim_time == 0.0)
+                }
+                (_, Some(_)) => {
+                    let (w, wo) = (r.cycle_ms_with_gripmap, r.cycle_ms_without_gripmap);
+                    assert!(w.unwrap() > 0.0 && wo.unwrap() > 0.0 && r.sim_time == 0.0);
+                    assert_eq!(r.candidates_points, Some((1200, 30)));
                 }
                 _ => assert!(r.sim_time > 0.4, "{name}/{}: {}", run.name, r.sim_time),
             }

@@ -99,13 +99,14 @@ def _fmt(v: object) -> str:
 
 
 def _table(result: dict) -> list[str]:
-    """The metrics of every run as aligned text rows."""
+    """The metrics of every run as aligned text rows (the keys some run has a value for)."""
     from .scenario import METRIC_KEYS
 
     runs = result["runs"]
-    w = max([len(k) for k in METRIC_KEYS] + [6])
+    keys = [k for k in METRIC_KEYS if any(r.get(k) is not None for r in runs)]
+    w = max([len(k) for k in keys] + [6])
     lines = [f"{'belief':<{w}} " + " ".join(f"{r['belief']:>12}" for r in runs)]
-    for k in METRIC_KEYS:
+    for k in keys:
         lines.append(f"{k:<{w}} " + " ".join(f"{_fmt(r.get(k)):>12}" for r in runs))
     return lines
 

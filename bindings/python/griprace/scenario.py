@@ -40,6 +40,11 @@ METRIC_KEYS = (
     "slides",
     "contacts",
     "sim_time",
+    "offline_lap_time_s",
+    "flying_lap_time_s",
+    "cycle_ms_with_gripmap",
+    "cycle_ms_without_gripmap",
+    "overhead_ratio",
 )
 
 
