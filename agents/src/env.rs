@@ -119,6 +119,27 @@ pub struct ZoneSpec {
 }
 
 impl MapSpec {
+    /// A uniform θ on cells of `cell_s` × `cell_n` m.
+    pub fn uniform(theta: f64, cell_s: f64, cell_n: f64) -> MapSpec {
+        MapSpec {
+            kind: "uniform".into(),
+            theta: Some(theta),
+            peak: None,
+            floor: None,
+            half_width: None,
+            falloff: None,
+            mean: None,
+            std: None,
+            corr_length: None,
+            seed: None,
+            clip: None,
+            path: None,
+            zones: Vec::new(),
+            cell_s,
+            cell_n,
+        }
+    }
+
     /// The default ground truth: grippy along the racing line, dusty outside.
     pub fn plateau_default() -> MapSpec {
         MapSpec {

@@ -696,20 +696,8 @@ impl Prepared {
         Ok(match b {
             BeliefDef::Named(n) if n == "truth" => Some(self.truth.clone()),
             BeliefDef::Named(_) => {
-                let uniform = MapSpec {
-                    kind: "uniform".into(),
-                    theta: Some(1.0),
-                    cell_s: self.scenario.truth.cell_s,
-                    cell_n: self.scenario.truth.cell_n,
-                    ..MapSpec::plateau_default()
-                };
-                let uniform = MapSpec {
-                    peak: None,
-                    floor: None,
-                    half_width: None,
-                    falloff: None,
-                    ..uniform
-                };
+                let t = &self.scenario.truth;
+                let uniform = MapSpec::uniform(1.0, t.cell_s, t.cell_n);
                 Some(Arc::new(uniform.build(
                     &self.track,
                     &RefLine::constant(0.0),
