@@ -149,15 +149,7 @@ impl MapSpec {
             floor: Some(0.65),
             half_width: Some(3.0),
             falloff: Some(4.0),
-            mean: None,
-            std: None,
-            corr_length: None,
-            seed: None,
-            clip: None,
-            path: None,
-            zones: Vec::new(),
-            cell_s: 2.0,
-            cell_n: 0.25,
+            ..MapSpec::uniform(1.0, 2.0, 0.25)
         }
     }
 
