@@ -1,0 +1,39 @@
+//! Runs a scenario from Rust and prints each run's metrics (no logs) as one JSON line:
+//! `cargo run --release -p griprace-agents --example scenario -- NAME_OR_FILE [RUN ...]`.
+//! `data:` tracks are read from `$GRIPRACE_DATA` (default `../shared/data`).
+
+use std::path::{Path, PathBuf};
+
+use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(spec) = args.first() else {
+        return Err("usage: scenario NAME_OR_FILE [RUN ...]".into());
+    };
+    let data = std::env::var_os("GRIPRACE_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
+    let path = Path::new(spec);
+    let (sc, base) = if path.exists() {
+        (Scenario::load(path)?, path.parent().map(Path::to_path_buf))
+    } else {
+        (scenario::builtin(spec)?, None)
+    };
+    let runs: Vec<String> = if args.len() > 1 {
+        args[1..].to_vec()
+    } else {
+        sc.runs.iter().map(|r| r.name.clone()).collect()
+    };
+    let paths = Paths {
+        base,
+        data: Some(data),
+    };
+    let prepared = Prepared::new(sc, &paths, None)?;
+    for run in &runs {
+        let mut r = prepared.run(run, &mut |_| {})?;
+        r.cars.clear();
+        println!("{}", serde_json::to_string(&r)?);
+    }
+    Ok(())
+}
