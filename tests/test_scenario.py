@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -32,26 +33,44 @@ def test_shipped_scenarios_are_the_files_in_tracks():
     assert sorted(builtin_scenarios()) == files and "lvms-outside-pass" in files
 
 
-def test_each_shipped_scenario_loads_and_runs_briefly(tmp_path):
+def _needs_missing_data(e: Exception) -> bool:
+    """A real-data track without the data here (under CI that is a failure instead)."""
+    return default_data_dir() is None and not os.environ.get("CI") and "data" in str(e)
+
+
+def test_each_shipped_scenario_and_variant_loads_and_runs_briefly(tmp_path):
     for name in builtin_scenarios():
         text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
-        if 'track = "data:' in text and default_data_dir() is None and not os.environ.get("CI"):
-            continue  # real-data scenario, no data here (under CI the load below fails instead)
         text = "\n".join("duration = 0.3" if ln.startswith("duration =") else ln for ln in text.splitlines())
-        sc = Scenario.from_toml(text, f"{name} (short)")
-        res = sc.run()
-        assert [r["belief"] for r in res["runs"]] == sc.runs
-        offline_only = (sc.config.get("raceline") or {}).get("flying_lap") is False
-        bench = sc.config.get("planner_bench") is not None
-        for r in res["runs"]:
-            if offline_only:  # a raceline scenario without the flying lap: the OCP's lap time only
-                assert r["sim_time"] == 0.0 and r["offline_lap_time_s"] > 0.0
-            elif bench:  # a planner benchmark: cycle times, nothing simulated
-                assert r["sim_time"] == 0.0 and r["cycle_ms_with_gripmap"] > 0.0
-                assert r["overhead_ratio"] > 0.5
-            else:
-                assert r["sim_time"] == pytest.approx(0.3, abs=0.02)
-            assert {c["name"] for c in r["cars"]} == set(sc.cars)
+        variants = list(tomllib.loads(text).get("variant", {}))
+        # Every shipped scenario also runs on another track (built-in or real data).
+        assert variants, f"{name} has no variant"
+        for v in [None, *variants]:
+            try:
+                sc = Scenario.from_toml(text, f"{name} (short)", variant=v)
+            except (ValueError, OSError) as e:
+                if _needs_missing_data(e):
+                    continue
+                raise
+            assert sc.variant == v and sc.variants == variants
+            res = sc.run()
+            assert res["variant"] == v and [r["belief"] for r in res["runs"]] == sc.runs
+            offline_only = (sc.config.get("raceline") or {}).get("flying_lap") is False
+            bench = sc.config.get("planner_bench") is not None
+            for r in res["runs"]:
+                if offline_only:  # a raceline scenario without the flying lap: the OCP's lap time only
+                    assert r["sim_time"] == 0.0 and r["offline_lap_time_s"] > 0.0
+                elif bench:  # a planner benchmark: cycle times, nothing simulated
+                    assert r["sim_time"] == 0.0 and r["cycle_ms_with_gripmap"] > 0.0
+                    assert r["overhead_ratio"] > 0.5
+                else:
+                    assert r["sim_time"] == pytest.approx(0.3, abs=0.02)
+                assert {c["name"] for c in r["cars"]} == set(sc.cars)
+
+
+def _needs_missing_data(e: Exception) -> bool:
+    """A real-data track without the data here (under CI that is a failure instead)."""
+    return default_data_dir() is None and not os.environ.get("CI") and "data" in str(e)
 
 
 def test_lvms_outside_pass_shows_the_papers_result(lvms_result):
@@ -106,10 +125,55 @@ def test_cli_check_and_demo_write_plots(tmp_path):
 def test_cli_list_and_unknown_names():
     r = cli("scenario", "list")
     assert r.returncode == 0 and "lvms-outside-pass" in r.stdout
+    assert "--variant road-course" in r.stdout and "track road_course" in r.stdout
+    r = cli("scenario", "run", "lvms-outside-pass", "--variant", "moon")
+    assert r.returncode == 2 and "no variant \"moon\"" in r.stderr
     r = cli("scenario", "run", "no-such-scenario")
     assert r.returncode == 2 and "no-such-scenario" in r.stderr
     r = cli("scenario", "run", "lvms-outside-pass", "--belief", "psychic")
     assert r.returncode == 2 and "psychic" in r.stderr
+
+
+def test_cli_runs_a_variant(tmp_path):
+    """yas-lap's built-in road-course variant (no data needed): the offline lap times, the
+    variant named in the JSON and in the output files."""
+    r = cli("scenario", "run", "yas-lap", "--variant", "road-course", "--json", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)
+    assert (obj["scenario"], obj["variant"], obj["track"]) == ("yas-lap", "road-course", "road_course")
+    u, g = (x["offline_lap_time_s"] for x in obj["runs"])
+    assert g < u  # the GripMap's line is faster than the uniform-75 % one
+    assert (tmp_path / "yas-lap.road-course.json").is_file()
+    assert (tmp_path / "yas-lap.road-course_speed.png").is_file()
+
+
+def test_progress_bar_on_a_terminal_and_lines_otherwise():
+    import io
+
+    from griprace.cli import _Progress
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, log = Tty(), io.StringIO()
+    for stream in (tty, log):
+        p = _Progress("sc", 10.0, stream)
+        p.run("a", 0, 2)
+        p.sim("a", 5.0)
+        p.run("b", 1, 2)
+        p.sim("b", 10.0)
+        p.close()
+    assert "\r[1/2] sc: run 'a' [" + "#" * 15 + "." * 15 + "]    5.0/10.0 s" in tty.getvalue()
+    assert "[" + "#" * 30 + "]" in tty.getvalue() and tty.getvalue().endswith("\n")
+    assert log.getvalue() == "[1/2] sc: run 'a' ...\n[2/2] sc: run 'b' ...\n"  # no bar in logs
+
+
+def test_variants_from_python():
+    sc = Scenario.load("yas-lap", variant="road-course")
+    assert sc.variant == "road-course" and "road-course" in sc.variants and sc.track.name == "road_course"
+    with pytest.raises(ValueError, match="no variant"):
+        Scenario.load("yas-lap", variant="nope")
 
 
 GOOD = """

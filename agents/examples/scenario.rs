@@ -1,5 +1,6 @@
 //! Runs a scenario from Rust and prints each run's metrics (no logs) as one JSON line:
-//! `cargo run --release -p griprace-agents --example scenario -- NAME_OR_FILE [RUN ...]`.
+//! `cargo run --release -p griprace-agents --example scenario -- NAME_OR_FILE [--variant V]
+//! [RUN ...]`.
 //! `data:` tracks are read from `$GRIPRACE_DATA` (default `../shared/data`).
 
 use std::path::{Path, PathBuf};
@@ -7,9 +8,14 @@ use std::path::{Path, PathBuf};
 use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let variant = match args.iter().position(|a| a == "--variant") {
+        Some(k) if k + 1 < args.len() => Some(args.drain(k..k + 2).nth(1).unwrap_or_default()),
+        Some(_) => return Err("--variant needs a name".into()),
+        None => None,
+    };
     let Some(spec) = args.first() else {
-        return Err("usage: scenario NAME_OR_FILE [RUN ...]".into());
+        return Err("usage: scenario NAME_OR_FILE [--variant V] [RUN ...]".into());
     };
     let data = std::env::var_os("GRIPRACE_DATA")
         .map(PathBuf::from)
@@ -19,6 +25,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (Scenario::load(path)?, path.parent().map(Path::to_path_buf))
     } else {
         (scenario::builtin(spec)?, None)
+    };
+    let sc = match &variant {
+        Some(v) => sc.variant(v)?,
+        None => sc,
     };
     let runs: Vec<String> = if args.len() > 1 {
         args[1..].to_vec()

@@ -31,6 +31,10 @@
 //! [metrics]
 //! ego = "ego"
 //! turn = [1480.0, 2100.0]      # entry speed at the first, lateral position between both
+//! [variant.tum]                # the same race elsewhere: an overlay of this file
+//! track = "data:tum3d/lvms_3d_smoothed.csv"
+//! car = [{ name = "ego", start = { s = 900.0, n = -2.0, speed = 76.0 } }]
+//! metrics = { turn = [950.0, 1500.0] }
 //! ```
 //!
 //! A run is deterministic: the same scenario and run give the same numbers, bit for bit.
@@ -157,6 +161,19 @@ pub struct Scenario {
     /// interleaved; nothing is simulated.
     #[serde(default)]
     pub planner_bench: Option<PlannerBenchDef>,
+    /// Variants by name (`[variant.NAME]`): overlays of this file, e.g. the same race on
+    /// another track ([`Scenario::variant`]). Tables merge key by key; arrays of tables
+    /// whose entries all have a `name` (`car`, `run`) merge entry by entry (new names are
+    /// appended); any other value (zones, start tables' numbers…) is replaced.
+    #[serde(
+        default,
+        rename = "variant",
+        skip_serializing_if = "BTreeMap::is_empty"
+    )]
+    pub variants: BTreeMap<String, toml::Table>,
+    /// The variant this scenario was made from (none: the file as written).
+    #[serde(skip)]
+    pub selected_variant: Option<String>,
 }
 
 /// The timing of a planner-benchmark scenario.
@@ -382,13 +399,55 @@ pub struct RunResult {
 
 impl Scenario {
     /// Parses TOML text; `origin` names the file in errors (line and field come from the
-    /// parser), then [`Scenario::validate`].
+    /// parser), then [`Scenario::validate`] (every variant too).
     pub fn from_toml(text: &str, origin: &str) -> Result<Scenario> {
         let sc: Scenario =
             toml::from_str(text).map_err(|e| Error::invalid(format!("scenario {origin}: {e}")))?;
         sc.validate()
             .map_err(|e| Error::invalid(format!("scenario {origin}: {e}")))?;
+        for v in sc.variants.keys() {
+            sc.variant(v)
+                .map_err(|e| Error::invalid(format!("scenario {origin}: {e}")))?;
+        }
         Ok(sc)
+    }
+
+    /// The variant `name` of this scenario: its `[variant.NAME]` overlay merged into the file
+    /// (see [`Scenario::variants`]), then validated. A variant's `description`, if any,
+    /// replaces the scenario's; it cannot change `name`, `version` or define variants.
+    pub fn variant(&self, name: &str) -> Result<Scenario> {
+        let overlay = self.variants.get(name).ok_or_else(|| {
+            Error::invalid(format!(
+                "scenario {:?} has no variant {name:?} (variants: {:?})",
+                self.name,
+                self.variants.keys().collect::<Vec<_>>()
+            ))
+        })?;
+        let what = format!("scenario {:?}, variant {name:?}", self.name);
+        for key in ["name", "version", "variant"] {
+            if overlay.contains_key(key) {
+                return Err(Error::invalid(format!(
+                    "{what}: a variant cannot set {key:?}"
+                )));
+            }
+        }
+        let mut base = Scenario {
+            variants: BTreeMap::new(),
+            selected_variant: None,
+            ..self.clone()
+        };
+        // The merged file: the scenario as parsed (defaults filled in), the overlay on top.
+        let mut doc =
+            toml::Table::try_from(&base).map_err(|e| Error::invalid(format!("{what}: {e}")))?;
+        merge(&mut doc, overlay);
+        base = toml::Value::Table(doc)
+            .try_into()
+            .map_err(|e| Error::invalid(format!("{what}: {e}")))?;
+        base.validate()
+            .map_err(|e| Error::invalid(format!("{what}: {e}")))?;
+        base.variants = self.variants.clone();
+        base.selected_variant = Some(name.to_string());
+        Ok(base)
     }
 
     /// Reads and parses a scenario file.
@@ -577,6 +636,40 @@ impl Scenario {
             ))
         })
     }
+}
+
+/// Merges `overlay` into `doc` (see [`Scenario::variants`]).
+fn merge(doc: &mut toml::Table, overlay: &toml::Table) {
+    for (k, v) in overlay {
+        match (doc.get_mut(k), v) {
+            (Some(toml::Value::Table(d)), toml::Value::Table(o)) => merge(d, o),
+            (Some(toml::Value::Array(d)), toml::Value::Array(o))
+                if named_tables(d) && named_tables(o) =>
+            {
+                for entry in o {
+                    let name = entry.get("name");
+                    match d.iter_mut().find(|e| e.get("name") == name) {
+                        Some(toml::Value::Table(t)) => {
+                            if let toml::Value::Table(e) = entry {
+                                merge(t, e)
+                            }
+                        }
+                        _ => d.push(entry.clone()),
+                    }
+                }
+            }
+            _ => {
+                doc.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// Whether every entry of `a` is a table with a string `name` (and there is one).
+fn named_tables(a: &[toml::Value]) -> bool {
+    !a.is_empty()
+        && a.iter()
+            .all(|e| matches!(e.get("name"), Some(toml::Value::String(_))))
 }
 
 fn check_belief(b: &BeliefDef, what: &str) -> Result<()> {

@@ -189,3 +189,84 @@ fn yas_lap_gripmap_beats_uniform() {
     assert!((0.02..0.12).contains(&gain), "offline gain {gain}");
     assert!(u.flying_lap_time_s.is_none() && u.sim_time == 0.0);
 }
+
+/// A variant overlays the file: tables merge key by key, cars and runs by name, other values
+/// are replaced; the result is validated and remembers its variant.
+#[test]
+fn variants_overlay_the_file() {
+    let text = r#"
+name = "v"
+version = 1
+track = "ring"
+duration = 1.0
+[truth]
+kind = "uniform"
+theta = 1.0
+[[truth.zones]]
+s_start = 10.0
+s_end = 20.0
+n_min = -5.0
+n_max = 5.0
+value = 0.5
+[[car]]
+name = "a"
+start = { s = 0.0, n = 0.0, speed = 20.0 }
+line_offset = 1.0
+[[car]]
+name = "b"
+model = "point_mass"
+start = { s = 30.0, n = 0.0, speed = 20.0 }
+[[run]]
+name = "r"
+[variant.other]
+description = "elsewhere"
+track = "road_course"
+truth = { zones = [] }
+car = [{ name = "b", start = { s = 50.0 } }, { name = "c", start = { s = 70.0, n = 0.0, speed = 5.0 } }]
+"#;
+    let sc = Scenario::from_toml(text, "v.toml").unwrap();
+    assert_eq!(sc.variants.keys().collect::<Vec<_>>(), ["other"]);
+    let v = sc.variant("other").unwrap();
+    assert_eq!(v.selected_variant.as_deref(), Some("other"));
+    assert_eq!(
+        (v.track.as_str(), v.description.as_str()),
+        ("road_course", "elsewhere")
+    );
+    assert_eq!(v.cars.len(), 3);
+    assert_eq!(v.cars[0], sc.cars[0]);
+    assert_eq!(v.cars[1].model, "point_mass");
+    assert_eq!(
+        (v.cars[1].start.s, v.cars[1].start.n, v.cars[1].start.speed),
+        (50.0, 0.0, 20.0)
+    );
+    assert_eq!(v.cars[2].name, "c");
+    assert!(v.truth.zones.is_empty() && sc.truth.zones.len() == 1);
+    assert_eq!((v.runs.clone(), v.duration), (sc.runs.clone(), sc.duration));
+    let e = sc.variant("nope").unwrap_err().to_string();
+    assert!(
+        e.contains("no variant \"nope\"") && e.contains("other"),
+        "{e}"
+    );
+    // A bad overlay is rejected at load time, naming the variant and the field.
+    let bad = text.replace("start = { s = 50.0 }", "start = { s = 50.0, speed = -3.0 }");
+    let e = Scenario::from_toml(&bad, "v.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("v.toml") && e.contains("variant \"other\"") && e.contains("start.speed"),
+        "{e}"
+    );
+    let bad = text.replace(
+        "track = \"road_course\"",
+        "track = \"road_course\"\nwheels = 3",
+    );
+    let e = Scenario::from_toml(&bad, "v.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("variant \"other\"") && e.contains("wheels"),
+        "{e}"
+    );
+    let bad = text.replace(
+        "track = \"road_course\"",
+        "track = \"road_course\"\nname = \"w\"",
+    );
+    let e = Scenario::from_toml(&bad, "v.toml").unwrap_err().to_string();
+    assert!(e.contains("cannot set \"name\""), "{e}");
+}

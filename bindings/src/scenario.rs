@@ -18,6 +18,13 @@ pub struct PyScenario {
     inner: Arc<Prepared>,
 }
 
+fn select(sc: Scenario, variant: Option<&str>) -> PyResult<Scenario> {
+    match variant {
+        Some(v) => sc.variant(v).py(),
+        None => Ok(sc),
+    }
+}
+
 fn prepare(py: Python<'_>, sc: Scenario, paths: Paths) -> PyResult<PyScenario> {
     let p = py
         .detach(|| guard("ScenarioCore", || Prepared::new(sc, &paths, None)))?
@@ -28,10 +35,16 @@ fn prepare(py: Python<'_>, sc: Scenario, paths: Paths) -> PyResult<PyScenario> {
 #[pymethods]
 impl PyScenario {
     /// A shipped scenario by name, or a scenario file (a path ending in `.toml`); `data_dir`:
-    /// where `data:` track paths point (default `$GRIPRACE_DATA`).
+    /// where `data:` track paths point (default `$GRIPRACE_DATA`); `variant`: one of its
+    /// `[variant.NAME]` overlays (default: the file as written).
     #[staticmethod]
-    #[pyo3(signature = (name_or_path, data_dir = None))]
-    fn load(py: Python<'_>, name_or_path: &str, data_dir: Option<PathBuf>) -> PyResult<Self> {
+    #[pyo3(signature = (name_or_path, data_dir = None, variant = None))]
+    fn load(
+        py: Python<'_>,
+        name_or_path: &str,
+        data_dir: Option<PathBuf>,
+        variant: Option<&str>,
+    ) -> PyResult<Self> {
         let path = PathBuf::from(name_or_path);
         let (sc, base) = if name_or_path.ends_with(".toml") || path.is_file() {
             let sc = Scenario::load(&path).py()?;
@@ -41,7 +54,7 @@ impl PyScenario {
         };
         prepare(
             py,
-            sc,
+            select(sc, variant)?,
             Paths {
                 base,
                 data: data_dir,
@@ -52,23 +65,36 @@ impl PyScenario {
     /// A scenario from TOML text; `origin` names it in errors; relative track paths are read
     /// from `base_dir`.
     #[staticmethod]
-    #[pyo3(signature = (text, origin = "<text>", base_dir = None, data_dir = None))]
+    #[pyo3(signature = (text, origin = "<text>", base_dir = None, data_dir = None, variant = None))]
     fn from_toml(
         py: Python<'_>,
         text: &str,
         origin: &str,
         base_dir: Option<PathBuf>,
         data_dir: Option<PathBuf>,
+        variant: Option<&str>,
     ) -> PyResult<Self> {
         let sc = Scenario::from_toml(text, origin).py()?;
         prepare(
             py,
-            sc,
+            select(sc, variant)?,
             Paths {
                 base: base_dir,
                 data: data_dir,
             },
         )
+    }
+
+    /// The names of its variants.
+    #[getter]
+    fn variants(&self) -> Vec<String> {
+        self.inner.scenario().variants.keys().cloned().collect()
+    }
+
+    /// The variant it was made from (none: the file as written).
+    #[getter]
+    fn variant(&self) -> Option<String> {
+        self.inner.scenario().selected_variant.clone()
     }
 
     /// The scenario's name.
@@ -134,13 +160,31 @@ impl PyScenario {
     }
 
     /// Runs `run` (one of `runs`) and returns its result as JSON (metrics and logs). The GIL
-    /// is released while it runs.
-    fn run_json(&self, py: Python<'_>, run: &str) -> PyResult<String> {
+    /// is released while it runs; `progress(t)` is called with the simulated time about once
+    /// per simulated second (its exceptions are raised when the run ends).
+    #[pyo3(signature = (run, progress = None))]
+    fn run_json(&self, py: Python<'_>, run: &str, progress: Option<Py<PyAny>>) -> PyResult<String> {
         let p = self.inner.clone();
         let run = run.to_string();
+        let mut failed: Option<PyErr> = None;
         let r = py
-            .detach(|| guard("ScenarioCore.run", || p.run(&run, &mut |_| {})))?
+            .detach(|| {
+                guard("ScenarioCore.run", || {
+                    p.run(&run, &mut |t| {
+                        if let (Some(cb), None) = (&progress, &failed) {
+                            Python::attach(|py| {
+                                if let Err(e) = cb.call1(py, (t,)) {
+                                    failed = Some(e);
+                                }
+                            });
+                        }
+                    })
+                })
+            })?
             .py()?;
+        if let Some(e) = failed {
+            return Err(e);
+        }
         serde_json::to_string(&r).map_err(|e| value_error(e.to_string()))
     }
 }

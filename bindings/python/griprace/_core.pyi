@@ -508,15 +508,26 @@ class ScenarioCore:
     """A prepared scenario: its track, ground truth and cars built, ready to run."""
 
     @staticmethod
-    def load(name_or_path: str, data_dir: _Path | None = None) -> ScenarioCore:
+    def load(name_or_path: str, data_dir: _Path | None = None, variant: str | None = None) -> ScenarioCore:
         """A shipped scenario by name, or a scenario file (``.toml``); ``data_dir``: where
-        ``data:`` track paths point (default ``$GRIPRACE_DATA``). Malformed files raise
-        ``ValueError`` (file, line, field), missing ones ``FileNotFoundError``."""
+        ``data:`` track paths point (default ``$GRIPRACE_DATA``); ``variant``: one of its
+        ``[variant.NAME]`` overlays. Malformed files raise ``ValueError`` (file, line, field),
+        missing ones ``FileNotFoundError``."""
     @staticmethod
     def from_toml(
-        text: str, origin: str = "<text>", base_dir: _Path | None = None, data_dir: _Path | None = None
+        text: str,
+        origin: str = "<text>",
+        base_dir: _Path | None = None,
+        data_dir: _Path | None = None,
+        variant: str | None = None,
     ) -> ScenarioCore:
         """A scenario from TOML text; ``origin`` names it in errors."""
+    @property
+    def variants(self) -> list[str]:
+        """The names of its variants."""
+    @property
+    def variant(self) -> str | None:
+        """The variant it was made from (``None``: the file as written)."""
     @property
     def name(self) -> str:
         """The scenario's name."""
@@ -541,5 +552,6 @@ class ScenarioCore:
     @property
     def truth(self) -> GripMap:
         """The ground-truth GripMap."""
-    def run_json(self, run: str) -> str:
-        """Runs ``run`` and returns its result (metrics and per-car logs) as JSON."""
+    def run_json(self, run: str, progress: Callable[[float], object] | None = None) -> str:
+        """Runs ``run`` and returns its result (metrics and per-car logs) as JSON;
+        ``progress(t)`` gets the simulated time about once per simulated second."""

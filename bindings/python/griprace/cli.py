@@ -111,23 +111,63 @@ def _table(result: dict) -> list[str]:
     return lines
 
 
+class _Progress:
+    """Progress of a scenario's runs on stderr: a bar over simulated time when stderr is a
+    terminal, one line per run otherwise (logs stay readable)."""
+
+    WIDTH = 30
+
+    def __init__(self, scenario: str, duration: float, stream: object = None) -> None:
+        self.scenario, self.duration = scenario, max(duration, 1e-9)
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.head = ""
+
+    def _write(self, text: str) -> None:
+        self.stream.write(text)  # type: ignore[attr-defined]
+        self.stream.flush()  # type: ignore[attr-defined]
+
+    def run(self, name: str, k: int, total: int) -> None:
+        """A run starts."""
+        if self.tty and self.head:
+            self._write("\n")
+        self.head = f"[{k + 1}/{total}] {self.scenario}: run {name!r}"
+        self._write(f"{self.head} ..." if self.tty else f"{self.head} ...\n")
+
+    def sim(self, _name: str, t: float) -> None:
+        """The run reached simulated time ``t``."""
+        if not self.tty:
+            return
+        f = min(max(t / self.duration, 0.0), 1.0)
+        done = int(round(f * self.WIDTH))
+        bar = "#" * done + "." * (self.WIDTH - done)
+        self._write(f"\r{self.head} [{bar}] {t:6.1f}/{self.duration:.1f} s")
+
+    def close(self) -> None:
+        """All runs are done."""
+        if self.tty and self.head:
+            self._write("\n")
+
+
 def _run_scenario(name: str, runs: list[str] | None, out: str | None, as_json: bool, data: str | None,
-                  plots: bool = True) -> dict:
-    """Loads and runs a scenario; prints progress to stderr; writes result JSON, logs and plots
-    into ``out``."""
+                  plots: bool = True, variant: str | None = None) -> dict:
+    """Loads and runs a scenario (or one of its variants); shows progress on stderr; writes
+    result JSON, logs and plots into ``out``."""
     import json
 
     from .scenario import Scenario
 
-    sc = Scenario.load(name, data_dir=data)
-
-    def progress(run: str, k: int, total: int) -> None:
-        print(f"[{k + 1}/{total}] {sc.name}: run {run!r} ...", file=sys.stderr, flush=True)
-
-    result = sc.run(runs, progress=progress)
+    sc = Scenario.load(name, data_dir=data, variant=variant)
+    label = sc.name if sc.variant is None else f"{sc.name} ({sc.variant})"
+    bar = _Progress(label, float(sc.config["duration"]))
+    try:
+        result = sc.run(runs, progress=bar.run, sim_progress=bar.sim)
+    finally:
+        bar.close()
     if out:
         os.makedirs(out, exist_ok=True)
-        path = os.path.join(out, f"{sc.name}.json")
+        stem = sc.name if sc.variant is None else f"{sc.name}.{sc.variant}"
+        path = os.path.join(out, f"{stem}.json")
         with open(path, "w") as f:
             json.dump(result, f)
         written = [path]
@@ -141,7 +181,7 @@ def _run_scenario(name: str, runs: list[str] | None, out: str | None, as_json: b
         slim = {**result, "runs": [{k: v for k, v in r.items() if k != "cars"} for r in result["runs"]]}
         print(json.dumps(slim))
     else:
-        print(f"{sc.name}: {sc.description}")
+        print(f"{label}: {sc.description} (track {sc.track.name})")
         for line in _table(result):
             print(line)
     return result
@@ -162,7 +202,7 @@ def _paper_check(result: dict) -> list[str]:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    result = _run_scenario("lvms-outside-pass", None, args.out, False, None)
+    result = _run_scenario("lvms-outside-pass", None, args.out, False, args.data, variant=args.variant)
     bad = _paper_check(result)
     print("paper's result (no map: spin or > 1.3; GripMap: <= 1.0, no spin): "
           + ("reproduced" if not bad else "NOT reproduced: " + "; ".join(bad)))
@@ -179,12 +219,19 @@ def cmd_scenario(args: argparse.Namespace) -> int:
             except (ValueError, OSError) as e:  # e.g. a real-data track without the data
                 print(f"{name:<24} (cannot load here: {e})")
                 continue
-            print(f"{name:<24} runs {','.join(sc.runs):<24} {sc.description}")
+            print(f"{name:<24} runs {','.join(sc.runs):<24} track {sc.config['track']}: {sc.description}")
+            for v in sc.variants:
+                try:
+                    track = Scenario.load(name, data_dir=args.data, variant=v).config["track"]
+                except (ValueError, OSError) as e:
+                    track = f"(cannot load here: {e})"
+                print(f"  --variant {v:<13} track {track}")
         return 0
     if not args.name:
         raise ValueError("scenario run: give a scenario name or file (see `griprace scenario list`)")
     runs = [b for b in args.belief.split(",") if b] if args.belief else None
-    result = _run_scenario(args.name, runs, args.out, args.json, args.data, plots=not args.no_plots)
+    result = _run_scenario(args.name, runs, args.out, args.json, args.data, plots=not args.no_plots,
+                           variant=args.variant)
     if args.check:
         bad = _paper_check(result)
         for b in bad:
@@ -304,12 +351,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     dm = sub.add_parser("demo", help="the paper's Las Vegas outside pass, without and with the GripMap: a table and plots")
     dm.add_argument("--out", default="out", help="directory for the result JSON and the plots (default: out)")
+    dm.add_argument("--variant", default=None,
+                    help="a variant of lvms-outside-pass, e.g. tum (the real TUM track; needs the data)")
+    dm.add_argument("--data", default=None, help="data directory (default $GRIPRACE_DATA or ../shared/data)")
     dm.set_defaults(func=cmd_demo)
     sc = sub.add_parser("scenario", help="list or run scenarios (shipped names or .toml files)")
     sc.add_argument("action", choices=["list", "run"], help="list the shipped scenarios, or run one")
     sc.add_argument("name", nargs="?", default=None, help="shipped scenario name or scenario file")
     sc.add_argument("--belief", default=None, help="comma-separated runs to do (default: all), e.g. uniform,gripmap")
     sc.add_argument("--out", default=None, help="directory for the result JSON (with logs) and the plots")
+    sc.add_argument("--variant", default=None,
+                    help="one of the scenario's variants (e.g. the same race on a real track; see `scenario list`)")
     sc.add_argument("--no-plots", action="store_true", help="with --out: only the JSON")
     sc.add_argument("--data", default=None, help="data directory for data: track paths (default $GRIPRACE_DATA or ../shared/data)")
     sc.add_argument("--json", action="store_true", help="print one JSON object (metrics of every run, no logs)")

@@ -418,6 +418,7 @@ def scenario_figures(
 ) -> list[Path]:
     """Writes the figures of a scenario result as PNG files into ``out_dir`` (created).
 
+    A result of a variant uses ``<scenario>.<variant>`` in place of ``<scenario>``.
     Always ``<scenario>_speed.png``, ``<scenario>_utilisation.png`` and
     ``<scenario>_trajectories.png``; with both ``track`` and ``truth`` (the ground-truth
     GripMap) also ``<scenario>_gripmap_frenet.png`` and ``<scenario>_gripmap_cartesian.png``.
@@ -434,7 +435,8 @@ def scenario_figures(
         raise ValueError("scenario_figures: pass both track and truth for the GripMap figures")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stem = _file_stem(scenario)
+    variant = result.get("variant")
+    stem = _file_stem(scenario if not variant else f"{scenario}.{variant}")
 
     figures: list[tuple[str, Figure]] = []
     for suffix, plot in (

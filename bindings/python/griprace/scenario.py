@@ -11,7 +11,10 @@ crate (``griprace_agents::scenario``) and by the shipped files in ``tracks/scena
     for r in result["runs"]:
         print(r["belief"], r["spun"], r["peak_true_utilisation"], r["passed"])
 
-Results are plain dicts (JSON-ready): ``{"scenario", "description", "track", "runs": [...]}``;
+A scenario may carry *variants* (``[variant.NAME]`` overlays: the same race on another track,
+for instance the real data), loaded with ``Scenario.load(name, variant="tum")``.
+
+Results are plain dicts (JSON-ready): ``{"scenario", "variant", "description", "track", "runs": [...]}``;
 each run holds its metrics and the per-car logs (``cars``). Same scenario, same numbers.
 """
 
@@ -64,20 +67,33 @@ class Scenario:
         self.core = core
 
     @staticmethod
-    def load(name_or_path: str | os.PathLike[str], data_dir: str | os.PathLike[str] | None = None) -> Scenario:
+    def load(name_or_path: str | os.PathLike[str], data_dir: str | os.PathLike[str] | None = None,
+             variant: str | None = None) -> Scenario:
         """A shipped scenario by name, or a ``.toml`` file; ``data_dir`` is where ``data:`` track
-        paths point (default :func:`default_data_dir`). Bad files raise ``ValueError`` naming
-        the file, line and field; missing ones ``FileNotFoundError``."""
+        paths point (default :func:`default_data_dir`); ``variant`` one of its
+        ``[variant.NAME]`` overlays (e.g. the same race on a real track; see :attr:`variants`).
+        Bad files raise ``ValueError`` naming the file, line and field; missing ones
+        ``FileNotFoundError``."""
         d = data_dir if data_dir is not None else default_data_dir()
-        return Scenario(ScenarioCore.load(os.fspath(name_or_path), None if d is None else Path(d)))
+        return Scenario(ScenarioCore.load(os.fspath(name_or_path), None if d is None else Path(d), variant))
 
     @staticmethod
     def from_toml(text: str, origin: str = "<text>", base_dir: str | os.PathLike[str] | None = None,
-                  data_dir: str | os.PathLike[str] | None = None) -> Scenario:
+                  data_dir: str | os.PathLike[str] | None = None, variant: str | None = None) -> Scenario:
         """A scenario from TOML text (see :meth:`load`)."""
         d = data_dir if data_dir is not None else default_data_dir()
         return Scenario(ScenarioCore.from_toml(text, origin, None if base_dir is None else Path(base_dir),
-                                               None if d is None else Path(d)))
+                                               None if d is None else Path(d), variant))
+
+    @property
+    def variants(self) -> list[str]:
+        """The names of its variants (``[variant.NAME]`` overlays of the file)."""
+        return list(self.core.variants)
+
+    @property
+    def variant(self) -> str | None:
+        """The variant loaded (``None``: the file as written)."""
+        return self.core.variant
 
     @property
     def name(self) -> str:
@@ -115,9 +131,11 @@ class Scenario:
         return dict(json.loads(self.core.config_json))
 
     def run(self, runs: Sequence[str] | None = None,
-            progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+            progress: Callable[[str, int, int], None] | None = None,
+            sim_progress: Callable[[str, float], object] | None = None) -> dict[str, Any]:
         """Runs ``runs`` (default: all, in file order); ``progress(name, k, total)`` is called
-        before each. Unknown run names raise ``ValueError`` before anything runs."""
+        before each, ``sim_progress(name, t)`` about once per simulated second of a run.
+        Unknown run names raise ``ValueError`` before anything runs."""
         names = list(self.runs if runs is None else runs)
         for n in names:
             if n not in self.runs:
@@ -126,9 +144,11 @@ class Scenario:
         for k, n in enumerate(names):
             if progress is not None:
                 progress(n, k, len(names))
-            out.append(json.loads(self.core.run_json(n)))
+            cb = None if sim_progress is None else (lambda t, n=n: sim_progress(n, t))
+            out.append(json.loads(self.core.run_json(n, cb)))
         return {
             "scenario": self.name,
+            "variant": self.variant,
             "description": self.description,
             "track": self.track.name,
             "runs": out,
