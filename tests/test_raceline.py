@@ -119,3 +119,26 @@ def test_cli_raceline_ocp_with_gripmap(gg_dir, tmp_path):
     assert summary["lap_time_s"] > full["lap_time_s"]  # θ = 0.8 everywhere is slower
     table = np.loadtxt(out, delimiter=",", skiprows=1)
     assert abs(table[-1, 9] - summary["lap_time_s"]) < 1e-5
+
+
+def test_cli_raceline_from_a_scenario(tmp_path):
+    """`griprace raceline --scenario`: the scenario's track, the ego's belief in the chosen run,
+    its [raceline] options and the embedded AV21 tables; the lap time is the scenario's own
+    offline lap time for that run, and bad combinations are usage errors (exit 2)."""
+    from griprace.scenario import Scenario
+
+    out = tmp_path / "line.csv"
+    args = [sys.executable, "-m", "griprace.cli", "raceline", "--scenario", "yas-lap", "--variant", "road-course"]
+    proc = subprocess.run([*args, "--belief", "gripmap", "--out", str(out), "--json"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary["track"] == "road_course" and out.is_file()
+    scenario = Scenario.load("yas-lap", variant="road-course").run(["gripmap"])["runs"][0]
+    assert summary["lap_time_s"] == pytest.approx(scenario["offline_lap_time_s"], rel=1e-9)
+    for bad, needle in (([*args, "--belief", "psychic"], "psychic"),
+                        ([*args, "ring"], "come from the scenario"),
+                        ([sys.executable, "-m", "griprace.cli", "raceline", "ring", "--belief", "x"], "need --scenario"),
+                        ([sys.executable, "-m", "griprace.cli", "raceline"], "give a track")):
+        proc = subprocess.run(bad, capture_output=True, text=True)
+        assert proc.returncode == 2 and needle in proc.stderr, proc.stderr

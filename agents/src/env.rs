@@ -514,7 +514,7 @@ impl EnvConfig {
 
 /// The g-g-g-v tables generated once per process for the embedded AV21 (a 9 × 8 × 72 grid,
 /// ≈ 0.8 s on two cores).
-pub(crate) fn av21_tables() -> Result<Arc<GgTables>> {
+pub fn av21_tables() -> Result<Arc<GgTables>> {
     static TABLES: OnceLock<std::result::Result<Arc<GgTables>, String>> = OnceLock::new();
     TABLES
         .get_or_init(|| {

@@ -785,6 +785,44 @@ impl Prepared {
         &self.truth
     }
 
+    /// The belief map of car `car` (default: the measured car, `metrics.ego`) in run `run`:
+    /// what its planner (and a raceline scenario's offline OCP) plans on.
+    pub fn belief_of(&self, run: &str, car: Option<&str>) -> Result<Arc<GripMap>> {
+        let sc = &self.scenario;
+        let rd = sc.run_def(run)?;
+        let c = match car {
+            Some(name) => sc.cars.iter().find(|c| c.name == name).ok_or_else(|| {
+                Error::invalid(format!(
+                    "scenario {:?} has no car {name:?} (cars: {:?})",
+                    sc.name,
+                    sc.car_names()
+                ))
+            })?,
+            None => &sc.cars[self.ego()],
+        };
+        Ok(self.belief_in(rd, c)?.unwrap_or_else(|| self.truth.clone()))
+    }
+
+    /// The index of the measured car (`metrics.ego`, default the first).
+    fn ego(&self) -> usize {
+        let sc = &self.scenario;
+        match &sc.metrics.ego {
+            Some(name) => sc.cars.iter().position(|c| &c.name == name).unwrap_or(0),
+            None => 0,
+        }
+    }
+
+    /// Car `c`'s belief in run `rd`: the run's, else the car's own, else the truth.
+    fn belief_in(&self, rd: &RunDef, c: &CarDef) -> Result<Option<Arc<GripMap>>> {
+        let b = rd
+            .beliefs
+            .get(&c.name)
+            .or(c.belief.as_ref())
+            .cloned()
+            .unwrap_or(BeliefDef::Named("truth".into()));
+        self.belief(&b, &format!("run {:?} belief of {:?}", rd.name, c.name))
+    }
+
     fn belief(&self, b: &BeliefDef, what: &str) -> Result<Option<Arc<GripMap>>> {
         Ok(match b {
             BeliefDef::Named(n) if n == "truth" => Some(self.truth.clone()),
@@ -881,14 +919,7 @@ impl Prepared {
         let mut specs = Vec::with_capacity(sc.cars.len());
         let mut beliefs = Vec::with_capacity(sc.cars.len());
         for c in &sc.cars {
-            let b = rd
-                .beliefs
-                .get(&c.name)
-                .or(c.belief.as_ref())
-                .cloned()
-                .unwrap_or(BeliefDef::Named("truth".into()));
-            let what = format!("run {:?} belief of {:?}", rd.name, c.name);
-            let belief = self.belief(&b, &what)?;
+            let belief = self.belief_in(rd, c)?;
             let mut spec = if c.model == "point_mass" {
                 CarSpec::point_mass()
             } else {
@@ -921,10 +952,7 @@ impl Prepared {
             specs,
         )?;
         world.reset(Some(sc.seed))?;
-        let ego = match &sc.metrics.ego {
-            Some(name) => sc.cars.iter().position(|c| &c.name == name).unwrap_or(0),
-            None => 0,
-        };
+        let ego = self.ego();
         let mut offline = None;
         let mut agents = Vec::with_capacity(sc.cars.len());
         for (i, c) in sc.cars.iter().enumerate() {

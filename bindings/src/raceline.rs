@@ -2,6 +2,7 @@
 //! speed profile. Results cross into Python as a dict of numpy arrays plus the solve summary.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use griprace_agents::raceline::{self, Raceline, RacelineOptions};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
@@ -40,7 +41,7 @@ fn raceline_dict<'py>(py: Python<'py>, r: &Raceline) -> PyResult<Bound<'py, PyDi
 }
 
 /// Computes the raceline of `track` under the g-g-g-v tables in directory `gg` (the eight
-/// `.npy` files) and the belief `gripmap` (θ ≡ 1 without). With `fixed_path` (a lateral offset,
+/// `.npy` files; none: the embedded AV21's generated tables, as scenarios use) and the belief `gripmap` (θ ≡ 1 without). With `fixed_path` (a lateral offset,
 /// scalar or one per node of the grid `s_k = k·L/N`, N = ⌈L/ds⌉) only the forward–backward speed
 /// profile along that path is computed; otherwise the minimum-lap-time OCP is solved. Writes
 /// the reference CSV to `out` when given. Returns the columns `s, v, n, chi, ax, ay, jx, jy, t`
@@ -48,12 +49,12 @@ fn raceline_dict<'py>(py: Python<'py>, r: &Raceline) -> PyResult<Bound<'py, PyDi
 /// infeasible solve raises `ValueError` with the solver's status. `verbose` (0…12) prints the
 /// solver's iteration log.
 #[pyfunction]
-#[pyo3(signature = (track, gg, gripmap = None, *, vehicle = None, ds = 2.0, gg_margin = 0.1, safety_margin = 0.5, v_max = None, fixed_path = None, max_iter = 3000, tol = 1e-6, out = None, verbose = 0))]
+#[pyo3(signature = (track, gg = None, gripmap = None, *, vehicle = None, ds = 2.0, gg_margin = 0.1, safety_margin = 0.5, v_max = None, fixed_path = None, max_iter = 3000, tol = 1e-6, out = None, verbose = 0))]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize_raceline<'py>(
     py: Python<'py>,
     track: &PyTrack,
-    gg: PathBuf,
+    gg: Option<PathBuf>,
     gripmap: Option<&PyGripMap>,
     vehicle: Option<PathBuf>,
     ds: f64,
@@ -81,7 +82,10 @@ pub fn optimize_raceline<'py>(
         Some(p) => guard("optimize_raceline", || VehicleParams::load(p))?.py()?,
         None => VehicleParams::av21(),
     };
-    let tables = guard("optimize_raceline", || GgTables::load_dir(&gg))?.py()?;
+    let tables = match &gg {
+        Some(dir) => Arc::new(guard("optimize_raceline", || GgTables::load_dir(dir))?.py()?),
+        None => guard("optimize_raceline", griprace_agents::env::av21_tables)?.py()?,
+    };
     let tr = track.inner.clone();
     let gm = gripmap.map(|g| g.inner.clone());
     if let Some(g) = &gm {

@@ -151,6 +151,14 @@ impl PyScenario {
         }
     }
 
+    /// The belief map of `car` (default: the measured car) in run `run`.
+    #[pyo3(signature = (run, car = None))]
+    fn belief(&self, run: &str, car: Option<&str>) -> PyResult<PyGripMap> {
+        Ok(PyGripMap {
+            inner: self.inner.belief_of(run, car).py()?,
+        })
+    }
+
     /// The ground-truth GripMap.
     #[getter]
     fn truth(&self) -> PyGripMap {

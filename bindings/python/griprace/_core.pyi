@@ -78,7 +78,7 @@ def generate_gg(
 
 def optimize_raceline(
     track: Track,
-    gg: _Path,
+    gg: _Path | None = None,
     gripmap: GripMap | None = None,
     *,
     vehicle: _Path | None = None,
@@ -93,7 +93,7 @@ def optimize_raceline(
     verbose: int = 0,
 ) -> dict[str, Any]:
     """The minimum-lap-time raceline of ``track`` under the g-g-g-v tables in directory ``gg``
-    and the belief ``gripmap`` (θ ≡ 1 without), on the grid ``s_k = k·L/N``, N = ⌈L/ds⌉.
+    (``None``: the embedded AV21's generated tables, as scenarios use) and the belief ``gripmap`` (θ ≡ 1 without), on the grid ``s_k = k·L/N``, N = ⌈L/ds⌉.
     With ``fixed_path`` (a lateral offset, scalar or one per node) only the forward–backward
     speed profile along that path. Returns the columns ``s, v, n, chi, ax, ay, jx, jy, t``
     (numpy arrays) and ``lap_time_s``, ``status`` (``optimal``, ``acceptable``,
@@ -552,6 +552,8 @@ class ScenarioCore:
     @property
     def truth(self) -> GripMap:
         """The ground-truth GripMap."""
+    def belief(self, run: str, car: str | None = None) -> GripMap:
+        """The belief map of ``car`` (default: the measured car) in run ``run``."""
     def run_json(self, run: str, progress: Callable[[float], object] | None = None) -> str:
         """Runs ``run`` and returns its result (metrics and per-car logs) as JSON;
         ``progress(t)`` gets the simulated time about once per simulated second."""

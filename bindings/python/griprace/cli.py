@@ -285,20 +285,53 @@ def _track(spec: str) -> Track:
     raise FileNotFoundError(f"{spec}: neither a track file nor a built-in track ({', '.join(builtin_tracks())})")
 
 
+def _raceline_setup(args: argparse.Namespace) -> tuple[Track, GripMap | None, dict]:
+    """The track, belief map and OCP options of ``griprace raceline``: from the command line,
+    or from a scenario (its track, the measured car's belief in run ``--belief``, its
+    ``[raceline]`` ds and margin and the car's speed cap, unless given)."""
+    opts = {"ds": args.ds, "gg_margin": args.gg_margin, "v_max": args.v_max}
+    if args.scenario is None:
+        if args.track is None:
+            raise ValueError("raceline: give a track (built-in name or file) or --scenario NAME")
+        if args.variant is not None or args.belief is not None:
+            raise ValueError("raceline: --variant and --belief need --scenario")
+        track = _track(args.track)
+        gm = GripMap.load(args.gripmap, track=track) if args.gripmap else None
+    else:
+        from .scenario import Scenario
+
+        if args.track is not None or args.gripmap is not None:
+            raise ValueError("raceline: with --scenario the track and the belief map come from the scenario")
+        sc = Scenario.load(args.scenario, data_dir=args.data, variant=args.variant)
+        run = args.belief if args.belief is not None else sc.runs[0]
+        gm = sc.belief(run)
+        track = sc.track
+        cfg = sc.config
+        rl = cfg.get("raceline") or {}
+        ego = (cfg.get("metrics") or {}).get("ego") or cfg["car"][0]["name"]
+        car = next(c for c in cfg["car"] if c["name"] == ego)
+        defaults = {"ds": rl.get("ds"), "gg_margin": rl.get("gg_margin"), "v_max": car["planner"]["v_max"]}
+        opts = {k: v if v is not None else defaults[k] for k, v in opts.items()}
+        print(f"scenario     {sc.name}{'' if sc.variant is None else ' (' + sc.variant + ')'}, "
+              f"belief of {ego!r} in run {run!r}", file=sys.stderr)
+    opts["ds"] = 2.0 if opts["ds"] is None else opts["ds"]
+    opts["gg_margin"] = 0.1 if opts["gg_margin"] is None else opts["gg_margin"]
+    return track, gm, opts
+
+
 def cmd_raceline(args: argparse.Namespace) -> int:
     import json
 
-    track = _track(args.track)
-    gm = GripMap.load(args.gripmap, track=track) if args.gripmap else None
+    track, gm, opts = _raceline_setup(args)
     res = optimize_raceline(
         track,
         args.gg,
         gm,
         vehicle=args.vehicle,
-        ds=args.ds,
-        gg_margin=args.gg_margin,
+        ds=opts["ds"],
+        gg_margin=opts["gg_margin"],
         safety_margin=args.safety_margin,
-        v_max=args.v_max,
+        v_max=opts["v_max"],
         max_iter=args.max_iter,
         verbose=args.verbose,
         fixed_path=np.asarray(args.fixed_path) if args.fixed_path is not None else None,
@@ -387,15 +420,21 @@ def build_parser() -> argparse.ArgumentParser:
     gg.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
     gg.add_argument("--compare", default=None, help="reference table directory on the same grid")
     gg.set_defaults(func=cmd_gg)
-    r = sub.add_parser("raceline", help="minimum-lap-time raceline under a GripMap (reference CSV)")
-    r.add_argument("track", help="built-in track name or track file")
-    r.add_argument("--gg", required=True, help="directory of the g-g-g-v tables (.npy)")
+    r = sub.add_parser("raceline", help="minimum-lap-time raceline under a GripMap (reference CSV), of a track or a scenario")
+    r.add_argument("track", nargs="?", default=None, help="built-in track name or track file (or use --scenario)")
+    r.add_argument("--gg", default=None, help="directory of the g-g-g-v tables (.npy) (default: the embedded AV21's)")
     r.add_argument("--gripmap", default=None, help="belief GripMap file (default: theta = 1)")
+    r.add_argument("--scenario", default=None, help="take track, belief and options from this scenario (name or .toml)")
+    r.add_argument("--variant", default=None, help="with --scenario: one of its variants")
+    r.add_argument("--belief", default=None, help="with --scenario: the run whose belief to use (default: its first)")
+    r.add_argument("--data", default=None, help="data directory for data: tracks (default $GRIPRACE_DATA or ../shared/data)")
     r.add_argument("--vehicle", default=None, help="vehicle TOML file (default: the embedded AV21)")
-    r.add_argument("--ds", type=float, default=2.0, help="node spacing [m] (default 2)")
-    r.add_argument("--gg-margin", type=float, default=0.1, help="relative g-g-g-v margin (default 0.1)")
+    r.add_argument("--ds", type=float, default=None, help="node spacing [m] (default 2, or the scenario's)")
+    r.add_argument("--gg-margin", type=float, default=None,
+                   help="relative g-g-g-v margin (default 0.1, or the scenario's)")
     r.add_argument("--safety-margin", type=float, default=0.5, help="car side to track edge [m] (default 0.5)")
-    r.add_argument("--v-max", type=float, default=None, help="speed cap [m/s] (default: the vehicle's)")
+    r.add_argument("--v-max", type=float, default=None,
+                   help="speed cap [m/s] (default: the vehicle's, or the scenario car's)")
     r.add_argument("--max-iter", type=int, default=3000, help="solver iteration limit (default 3000)")
     r.add_argument("--verbose", type=int, default=0, help="solver log level 0..12 (default 0)")
     r.add_argument("--fixed-path", type=float, default=None, help="only the speed profile along this lateral offset [m]")

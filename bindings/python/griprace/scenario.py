@@ -125,6 +125,10 @@ class Scenario:
         """The ground-truth GripMap."""
         return self.core.truth
 
+    def belief(self, run: str, car: str | None = None) -> GripMap:
+        """The belief map of ``car`` (default: the measured car) in run ``run``."""
+        return self.core.belief(run, car)
+
     @property
     def config(self) -> dict[str, Any]:
         """The scenario with every default filled in."""
