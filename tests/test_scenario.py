@@ -79,6 +79,8 @@ def test_lvms_outside_pass_shows_the_papers_result(lvms_result):
     assert u["spun"] or u["peak_true_utilisation"] > 1.3, u
     assert not g["spun"] and g["peak_true_utilisation"] <= 1.0, g
     assert u["turn_n_min"] < g["turn_n_min"]  # without the map it went out into the dust
+    # The paper's measure (> 1.4 there): what the plans demanded of the true grip.
+    assert u["peak_planned_true_utilisation"] > 1.3 >= 1.0 >= g["peak_planned_true_utilisation"]
 
 
 def test_yas_lap_gain_is_near_the_papers(tmp_path):

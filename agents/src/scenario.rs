@@ -56,7 +56,7 @@ use griprace_env_core::world::{CarSpec, Command, EventKind, World, WorldConfig};
 use crate::agent::{AgentConfig, PlannerAgent, step_agents};
 use crate::env::{MapSpec, av21_tables, load_track};
 use crate::planner::bench::{PlannerBench, time_cycles};
-use crate::planner::{EgoState, Opponent, PlannerConfig, Prediction, RacingLine};
+use crate::planner::{EgoState, GripSource, Opponent, PlannerConfig, Prediction, RacingLine};
 use crate::raceline::{RacelineOptions, speed_profile};
 
 /// The scenario format version this build reads.
@@ -353,6 +353,10 @@ pub struct RunResult {
     pub peak_true_utilisation: f64,
     /// Highest utilisation as its planner's belief sees it.
     pub peak_belief_utilisation: f64,
+    /// Highest utilisation its chosen plans demanded on the ground truth: each cycle's chosen
+    /// trajectory (over its horizon) against the true map — the paper's "true tyre
+    /// utilisation" of the planned motion, which the car cannot deliver beyond 1 (it slides).
+    pub peak_planned_true_utilisation: f64,
     /// Speed at the corner entry `turn.0` [m/s] (none: no corner, or not reached).
     pub entry_speed_mps: Option<f64>,
     /// Smallest lateral offset in the corner [m].
@@ -1024,7 +1028,8 @@ impl Prepared {
             _ => (sc.duration / sc.dt).round() as usize,
         };
         let mut commands: Vec<Command> = Vec::with_capacity(sc.cars.len());
-        let (mut peak_t, mut peak_b) = (0.0_f64, 0.0_f64);
+        let (mut peak_t, mut peak_b, mut peak_plan) = (0.0_f64, 0.0_f64, 0.0_f64);
+        let mut ego_cycles = agents[ego].as_ref().map_or(0, |a| a.cycles());
         let (mut slides, mut contacts, mut off_s) = (0u32, 0u32, 0.0);
         let mut spin_time = None;
         let mut flying = None;
@@ -1041,6 +1046,14 @@ impl Prepared {
                 &mut commands,
             )?;
             let sig = *world.car(ego).signals();
+            if let Some(a) = agents[ego].as_ref()
+                && a.cycles() != ego_cycles
+            {
+                ego_cycles = a.cycles();
+                let p = a.planner();
+                let u = p.candidate_utilisation(p.stats().chosen, GripSource::Map(&self.truth));
+                peak_plan = peak_plan.max(u.unwrap_or(0.0));
+            }
             peak_t = peak_t.max(sig.utilisation_true);
             peak_b = peak_b.max(sig.utilisation_belief);
             if world.off_track(ego) {
@@ -1106,6 +1119,7 @@ impl Prepared {
             spin_time,
             peak_true_utilisation: peak_t,
             peak_belief_utilisation: peak_b,
+            peak_planned_true_utilisation: peak_plan,
             entry_speed_mps: entry_speed,
             turn_n_min: turn.then_some(n_min),
             turn_n_max: turn.then_some(n_max),

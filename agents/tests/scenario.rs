@@ -38,6 +38,14 @@ fn lvms_outside_pass_shows_the_papers_result() {
         g.spun,
         g.peak_true_utilisation
     );
+    // The paper's measure: the plans demanded > 1.3 of the true grip without the map (the
+    // paper: > 1.4), ≤ 1.0 with it.
+    assert!(
+        u.peak_planned_true_utilisation > 1.3 && g.peak_planned_true_utilisation <= 1.0,
+        "planned true utilisation: uniform {} gripmap {}",
+        u.peak_planned_true_utilisation,
+        g.peak_planned_true_utilisation
+    );
     // Without the map the ego went out into the dust; with it, it stayed on the grippy line.
     assert!(u.turn_n_min.unwrap() < g.turn_n_min.unwrap());
     assert!(g.entry_speed_mps.is_some() && u.entry_speed_mps.is_some());

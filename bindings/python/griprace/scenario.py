@@ -34,6 +34,7 @@ METRIC_KEYS = (
     "spun",
     "peak_true_utilisation",
     "peak_belief_utilisation",
+    "peak_planned_true_utilisation",
     "entry_speed_mps",
     "turn_n_min",
     "turn_n_mean",
