@@ -194,6 +194,19 @@ def test_plot_utilisation_true_and_believed(result: dict[str, Any]) -> None:
     np.testing.assert_allclose(y[~np.isnan(y)], ego["utilisation_belief"])
 
 
+def test_plot_utilisation_shows_the_planned_demand_when_logged(result: dict[str, Any]) -> None:
+    for run in result["runs"]:
+        for car in run["cars"]:
+            car["planned_true_utilisation"] = (1.5 * np.asarray(car["utilisation_true"])).tolist()
+    ax = plots.plot_utilisation(result)
+    assert _labels(ax) == ["uniform true", "uniform believed", "uniform planned (true)",
+                           "gripmap true", "gripmap believed", "gripmap planned (true)"]
+    assert ax.get_lines()[2].get_linestyle() == "-."
+    ego = result["runs"][0]["cars"][1]
+    y = np.asarray(ax.get_lines()[2].get_ydata(), dtype=float)
+    np.testing.assert_allclose(y[~np.isnan(y)], ego["planned_true_utilisation"])
+
+
 def test_plot_trajectories_cars_colours_and_spin(result: dict[str, Any]) -> None:
     ax = plots.plot_trajectories(result)
     lines = ax.get_lines()

@@ -317,13 +317,17 @@ pub struct CarLog {
     pub beta: Vec<f64>,
     /// Sliding flag.
     pub sliding: Vec<bool>,
+    /// Peak utilisation the car's current plan demands on the ground truth (its latest
+    /// planning cycle's chosen trajectory, over the horizon; 0 before the first plan).
+    pub planned_true_utilisation: Vec<f64>,
     /// Race distance [m] (laps × L + s from the start).
     pub distance: Vec<f64>,
 }
 
 impl CarLog {
-    fn push(&mut self, world: &World, i: usize) {
+    fn push(&mut self, world: &World, i: usize, planned_true: f64) {
         let sig = world.car(i).signals();
+        self.planned_true_utilisation.push(planned_true);
         self.t.push(world.time());
         self.s.push(sig.s);
         self.n.push(sig.n);
@@ -1014,7 +1018,7 @@ impl Prepared {
             })
             .collect();
         for (i, l) in logs.iter_mut().enumerate() {
-            l.push(&world, i);
+            l.push(&world, i, 0.0);
         }
         let position = |w: &World| w.race().order().iter().position(|&i| i == ego).unwrap_or(0) + 1;
         let position_start = position(&world);
@@ -1029,7 +1033,12 @@ impl Prepared {
         };
         let mut commands: Vec<Command> = Vec::with_capacity(sc.cars.len());
         let (mut peak_t, mut peak_b, mut peak_plan) = (0.0_f64, 0.0_f64, 0.0_f64);
-        let mut ego_cycles = agents[ego].as_ref().map_or(0, |a| a.cycles());
+        // Per car: planning cycles seen, and the latest chosen plan's true utilisation.
+        let mut cycles: Vec<u64> = agents
+            .iter()
+            .map(|a| a.as_ref().map_or(0, |a| a.cycles()))
+            .collect();
+        let mut plan_u = vec![0.0; sc.cars.len()];
         let (mut slides, mut contacts, mut off_s) = (0u32, 0u32, 0.0);
         let mut spin_time = None;
         let mut flying = None;
@@ -1046,14 +1055,17 @@ impl Prepared {
                 &mut commands,
             )?;
             let sig = *world.car(ego).signals();
-            if let Some(a) = agents[ego].as_ref()
-                && a.cycles() != ego_cycles
-            {
-                ego_cycles = a.cycles();
-                let p = a.planner();
-                let u = p.candidate_utilisation(p.stats().chosen, GripSource::Map(&self.truth));
-                peak_plan = peak_plan.max(u.unwrap_or(0.0));
+            for (i, a) in agents.iter().enumerate() {
+                if let Some(a) = a
+                    && a.cycles() != cycles[i]
+                {
+                    cycles[i] = a.cycles();
+                    let p = a.planner();
+                    let u = p.candidate_utilisation(p.stats().chosen, GripSource::Map(&self.truth));
+                    plan_u[i] = u.unwrap_or(0.0);
+                }
             }
+            peak_plan = peak_plan.max(plan_u[ego]);
             peak_t = peak_t.max(sig.utilisation_true);
             peak_b = peak_b.max(sig.utilisation_belief);
             if world.off_track(ego) {
@@ -1087,7 +1099,7 @@ impl Prepared {
             let last = k + 1 == steps || sig.spun || lap_done;
             if (k + 1) % sc.log_every == 0 || last {
                 for (i, l) in logs.iter_mut().enumerate() {
-                    l.push(&world, i);
+                    l.push(&world, i, plan_u[i]);
                 }
             }
             if world.time() - last_progress >= 1.0 {

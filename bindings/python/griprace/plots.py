@@ -331,7 +331,9 @@ def plot_utilisation(result: Mapping[str, Any], ax: Axes | None = None) -> Axes:
     """Tyre utilisation over s of the ego car in every run of a scenario result.
 
     Per run (one colour each) the true utilisation (solid, labelled ``"<belief> true"``) and
-    the utilisation the car believes under its GripMap (dashed, ``"<belief> believed"``);
+    the utilisation the car believes under its GripMap (dashed, ``"<belief> believed"``) and,
+    when the logs have it (``planned_true_utilisation``), the peak its current plan demands of
+    the true grip (dash-dotted, ``"<belief> planned (true)"``, the paper's measure);
     a dotted horizontal line (not in the legend) marks the grip limit 1.0. Lines are broken
     at start-line wraps (see :func:`break_wraps`). Returns the Axes; ValueError for a
     malformed result or a run without its ego car.
@@ -347,8 +349,13 @@ def plot_utilisation(result: Mapping[str, Any], ax: Axes | None = None) -> Axes:
         belief = str(run["belief"])
         ax.plot(s, u_true, color=colour, lw=1.2, ls="-", label=f"{belief} true")
         ax.plot(s, u_belief, color=colour, lw=1.2, ls="--", label=f"{belief} believed")
+        if "planned_true_utilisation" in rec:  # what its plans demanded of the true grip
+            s_p, u_plan = _series(rec, k, "s", "planned_true_utilisation")
+            s_p, u_plan = break_wraps(s_p, u_plan)
+            ax.plot(s_p, u_plan, color=colour, lw=0.9, ls="-.", label=f"{belief} planned (true)")
     ax.axhline(1.0, color="k", lw=0.9, ls=":", label="_grip limit")
-    _finish(ax, result, "tyre utilisation [-]", "tyre utilisation of ego (true — / believed --)")
+    _finish(ax, result, "tyre utilisation [-]",
+            "tyre utilisation of ego (true — / believed -- / plan on the truth -.)")
     return ax
 
 
