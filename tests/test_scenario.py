@@ -118,6 +118,10 @@ def test_cli_check_and_demo_write_plots(tmp_path):
     r = cli("demo", "--out", str(tmp_path))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "reproduced" in r.stdout and "NOT" not in r.stdout
+    # The table shows the file's metrics.report, in order, and nothing else.
+    rows = [ln.split()[0] for ln in r.stdout.splitlines()[2:] if ln and not ln.startswith("paper")]
+    assert rows == ["spun", "spin_time", "peak_true_utilisation", "peak_planned_true_utilisation",
+                    "entry_speed_mps", "turn_n_min", "turn_n_mean", "passed", "position_end"], r.stdout
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert len(pngs) == 5 and all((tmp_path / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
     r = cli("scenario", "run", "lvms-outside-pass", "--belief", "gripmap", "--check")

@@ -290,7 +290,42 @@ pub struct MetricsDef {
     /// position its offsets between both.
     #[serde(default)]
     pub turn: Option<(f64, f64)>,
+    /// The metrics to report, in order (names from [`METRICS`]); none: every metric a run
+    /// has a value for. Results always carry every metric; this selects what tables show.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub report: Option<Vec<String>>,
 }
+
+/// The names of the metrics a run reports (the fields of [`RunResult`] other than its
+/// `belief`, `ego` and `cars`), in the order tables show them.
+pub const METRICS: [&str; 26] = [
+    "spun",
+    "spin_time",
+    "peak_true_utilisation",
+    "peak_belief_utilisation",
+    "peak_planned_true_utilisation",
+    "entry_speed_mps",
+    "turn_n_min",
+    "turn_n_max",
+    "turn_n_mean",
+    "passed",
+    "position_start",
+    "position_end",
+    "gap_behind_m",
+    "slides",
+    "contacts",
+    "off_track_s",
+    "sim_time",
+    "plan_cycles",
+    "offline_lap_time_s",
+    "offline_solve_time_s",
+    "flying_lap_time_s",
+    "cycle_ms_with_gripmap",
+    "cycle_ms_without_gripmap",
+    "overhead_ratio",
+    "candidates_points",
+    "mean_speed_mps",
+];
 
 /// The time series of one car (one row every `log_every` world steps, and the last step).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -385,6 +420,9 @@ pub struct RunResult {
     pub off_track_s: f64,
     /// Simulated time [s] (shorter than the duration if it spun).
     pub sim_time: f64,
+    /// Its mean speed over the run: race distance covered / simulated time [m/s] (0 when
+    /// nothing was simulated).
+    pub mean_speed_mps: f64,
     /// Planning cycles of its agent.
     pub plan_cycles: u64,
     /// Raceline scenarios: the offline raceline's lap time under the belief [s].
@@ -616,6 +654,15 @@ impl Scenario {
                 "metrics.ego = {e:?}: no such car (cars: {:?})",
                 self.car_names()
             )));
+        }
+        if let Some(report) = &self.metrics.report {
+            for (k, m) in report.iter().enumerate() {
+                if !METRICS.contains(&m.as_str()) {
+                    return Err(Error::invalid(format!(
+                        "metrics.report[{k}] = {m:?}: no such metric (metrics: {METRICS:?})"
+                    )));
+                }
+            }
         }
         if let Some((a, b)) = self.metrics.turn
             && !(a.is_finite() && b.is_finite() && a >= 0.0 && b >= 0.0)
@@ -1022,6 +1069,7 @@ impl Prepared {
         }
         let position = |w: &World| w.race().order().iter().position(|&i| i == ego).unwrap_or(0) + 1;
         let position_start = position(&world);
+        let distance_start = world.race().distance(ego);
         let bench = match &sc.planner_bench {
             Some(b) => Some(self.bench_planner(&world, &mut agents, ego, b)?),
             None => None,
@@ -1115,6 +1163,7 @@ impl Prepared {
             }
         }
         let position_end = position(&world);
+        let covered = world.race().distance(ego) - distance_start;
         let order = world.race().order();
         let gap_behind_m = match order.iter().position(|&i| i == ego) {
             Some(p) if p + 1 < order.len() => {
@@ -1144,6 +1193,11 @@ impl Prepared {
             contacts,
             off_track_s: off_s,
             sim_time: world.time(),
+            mean_speed_mps: if world.time() > 0.0 {
+                covered / world.time()
+            } else {
+                0.0
+            },
             plan_cycles: agents[ego].as_ref().map_or(0, |a| a.cycles()),
             offline_lap_time_s: offline.map(|o| o.0),
             offline_solve_time_s: offline.map(|o| o.1),

@@ -278,3 +278,56 @@ car = [{ name = "b", start = { s = 50.0 } }, { name = "c", start = { s = 70.0, n
     let e = Scenario::from_toml(&bad, "v.toml").unwrap_err().to_string();
     assert!(e.contains("cannot set \"name\""), "{e}");
 }
+
+/// `METRICS` names exactly the metrics of a result; `metrics.report` accepts only those.
+#[test]
+fn metrics_list_is_the_results_fields_and_report_is_checked() {
+    let text = r#"
+name = "m"
+version = 1
+track = "ring"
+duration = 0.5
+[truth]
+kind = "uniform"
+theta = 1.0
+[[car]]
+name = "a"
+start = { s = 0.0, n = 0.0, speed = 20.0 }
+[[run]]
+name = "r"
+[metrics]
+report = ["spun", "mean_speed_mps"]
+"#;
+    let sc = Scenario::from_toml(text, "m.toml").unwrap();
+    assert_eq!(
+        sc.metrics.report.as_deref(),
+        Some(&["spun".to_string(), "mean_speed_mps".to_string()][..])
+    );
+    let r = Prepared::new(sc, &paths(), None)
+        .unwrap()
+        .run("r", &mut |_| {})
+        .unwrap();
+    assert!(
+        r.mean_speed_mps > 15.0 && r.mean_speed_mps < 25.0,
+        "{}",
+        r.mean_speed_mps
+    );
+    let json = serde_json::to_value(&r).unwrap();
+    let mut keys: Vec<&str> = json
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .filter(|k| !["belief", "ego", "cars"].contains(k))
+        .collect();
+    keys.sort_unstable();
+    let mut listed = scenario::METRICS.to_vec();
+    listed.sort_unstable();
+    assert_eq!(keys, listed);
+    let bad = text.replace("\"mean_speed_mps\"", "\"happiness\"");
+    let e = Scenario::from_toml(&bad, "m.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("m.toml") && e.contains("metrics.report[1]") && e.contains("happiness"),
+        "{e}"
+    );
+}

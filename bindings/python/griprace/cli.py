@@ -99,11 +99,13 @@ def _fmt(v: object) -> str:
 
 
 def _table(result: dict) -> list[str]:
-    """The metrics of every run as aligned text rows (the keys some run has a value for)."""
+    """The metrics of every run as aligned text rows: the scenario's ``metrics.report`` list, or
+    the default keys some run has a value for."""
     from .scenario import METRIC_KEYS
 
     runs = result["runs"]
-    keys = [k for k in METRIC_KEYS if any(r.get(k) is not None for r in runs)]
+    report = result.get("report")
+    keys = list(report) if report else [k for k in METRIC_KEYS if any(r.get(k) is not None for r in runs)]
     w = max([len(k) for k in keys] + [6])
     lines = [f"{'belief':<{w}} " + " ".join(f"{r['belief']:>12}" for r in runs)]
     for k in keys:

@@ -14,7 +14,8 @@ crate (``griprace_agents::scenario``) and by the shipped files in ``tracks/scena
 A scenario may carry *variants* (``[variant.NAME]`` overlays: the same race on another track,
 for instance the real data), loaded with ``Scenario.load(name, variant="tum")``.
 
-Results are plain dicts (JSON-ready): ``{"scenario", "variant", "description", "track", "runs": [...]}``;
+Results are plain dicts (JSON-ready): ``{"scenario", "variant", "description", "track", "report",
+"runs": [...]}`` (``report``: the file's ``metrics.report`` list or ``None``);
 each run holds its metrics and the per-car logs (``cars``). Same scenario, same numbers.
 """
 
@@ -29,7 +30,8 @@ from ._core import GripMap, ScenarioCore, Track, builtin_scenarios
 
 __all__ = ["Scenario", "builtin_scenarios", "default_data_dir", "METRIC_KEYS"]
 
-#: The metrics of a run, in the order the CLI prints them.
+#: The metrics of a run the CLI's table shows by default, in order (a scenario's
+#: ``metrics.report`` list overrides it; every result carries every metric).
 METRIC_KEYS = (
     "spun",
     "peak_true_utilisation",
@@ -44,6 +46,7 @@ METRIC_KEYS = (
     "slides",
     "contacts",
     "sim_time",
+    "mean_speed_mps",
     "offline_lap_time_s",
     "flying_lap_time_s",
     "cycle_ms_with_gripmap",
@@ -156,5 +159,6 @@ class Scenario:
             "variant": self.variant,
             "description": self.description,
             "track": self.track.name,
+            "report": (self.config.get("metrics") or {}).get("report"),
             "runs": out,
         }
