@@ -393,8 +393,9 @@ pub struct RunResult {
     /// Highest utilisation as its planner's belief sees it.
     pub peak_belief_utilisation: f64,
     /// Highest utilisation its chosen plans demanded on the ground truth: each cycle's chosen
-    /// trajectory (over its horizon) against the true map — the paper's "true tyre
-    /// utilisation" of the planned motion, which the car cannot deliver beyond 1 (it slides).
+    /// trajectory (over its horizon) against the true map and the full g-g-g-v limits (its
+    /// planner's margin taken out) — the paper's "true tyre utilisation" of the planned
+    /// motion, which the car cannot deliver beyond 1 (it slides).
     pub peak_planned_true_utilisation: f64,
     /// Speed at the corner entry `turn.0` [m/s] (none: no corner, or not reached).
     pub entry_speed_mps: Option<f64>,
@@ -1110,7 +1111,8 @@ impl Prepared {
                     cycles[i] = a.cycles();
                     let p = a.planner();
                     let u = p.candidate_utilisation(p.stats().chosen, GripSource::Map(&self.truth));
-                    plan_u[i] = u.unwrap_or(0.0);
+                    // Against the full limits: the planner's relative margin scales them.
+                    plan_u[i] = u.unwrap_or(0.0) * (1.0 - sc.cars[i].gg_margin);
                 }
             }
             peak_plan = peak_plan.max(plan_u[ego]);
