@@ -155,6 +155,7 @@ def test_cli_runs_a_variant(tmp_path):
 
 def test_progress_bar_on_a_terminal_and_lines_otherwise():
     import io
+    import time
 
     from griprace.cli import _Progress
 
@@ -164,15 +165,21 @@ def test_progress_bar_on_a_terminal_and_lines_otherwise():
 
     tty, log = Tty(), io.StringIO()
     for stream in (tty, log):
-        p = _Progress("sc", 10.0, stream)
-        p.run("a", 0, 2)
-        p.sim("a", 5.0)
-        p.run("b", 1, 2)
-        p.sim("b", 10.0)
-        p.close()
-    assert "\r[1/2] sc: run 'a' [" + "#" * 15 + "." * 15 + "]    5.0/10.0 s" in tty.getvalue()
-    assert "[" + "#" * 30 + "]" in tty.getvalue() and tty.getvalue().endswith("\n")
+        with _Progress("sc", 10.0, stream, tick=0.01) as p:
+            p.run("run 'a'", 0, 2)
+            p.sim("a", 5.0)
+            assert p.line().startswith("[1/2] sc: run 'a' [" + "#" * 15 + "." * 15 + "]    5.0/10.0 s  (")
+            time.sleep(0.05)  # the ticker redraws meanwhile
+            p.run("run 'b'", 1, 2)
+            p.sim("b", 10.0)
+    out = tty.getvalue()
+    assert out.count("\r\033[K[1/2] sc: run 'a'") >= 2  # redrawn by the ticker
+    assert "[" + "#" * 30 + "]   10.0/10.0 s" in out and out.endswith("\n")
     assert log.getvalue() == "[1/2] sc: run 'a' ...\n[2/2] sc: run 'b' ...\n"  # no bar in logs
+    # Without simulated time (an OCP, a benchmark): the task and its elapsed time only.
+    p = _Progress("raceline", None, Tty())
+    p.run("minimum-lap-time OCP on ring")
+    assert p.line().startswith("raceline: minimum-lap-time OCP on ring  (") and p.line().endswith(" s)")
 
 
 def test_variants_from_python():

@@ -113,42 +113,108 @@ def _table(result: dict) -> list[str]:
     return lines
 
 
+class _Quiet:
+    """A stream that drops what it is given (no progress line while a solver log prints)."""
+
+    def write(self, _text: str) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
 class _Progress:
-    """Progress of a scenario's runs on stderr: a bar over simulated time when stderr is a
-    terminal, one line per run otherwise (logs stay readable)."""
+    """Progress of long work on stderr. On a terminal a line redrawn five times a second: the
+    task, a bar over simulated time when there is one, the elapsed wall time; otherwise one
+    line per task (logs stay readable). Use as a context manager around the work; ``run``
+    starts a task, ``sim`` reports simulated time (any thread)."""
 
     WIDTH = 30
 
-    def __init__(self, scenario: str, duration: float, stream: object = None) -> None:
-        self.scenario, self.duration = scenario, max(duration, 1e-9)
+    def __init__(self, scenario: str, duration: float | None = None, stream: object = None,
+                 tick: float = 0.2) -> None:
+        import threading
+        import time
+
+        self.scenario, self.duration = scenario, duration
         self.stream = stream if stream is not None else sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.head = ""
+        self.t: float | None = None
+        self._clock = time.monotonic
+        self._t0 = self._clock()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._tick = tick
+        self._thread: threading.Thread | None = None
+
+    def __enter__(self) -> _Progress:
+        import threading
+
+        if self.tty:
+            self._thread = threading.Thread(target=self._ticker, daemon=True)
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _ticker(self) -> None:
+        while not self._stop.wait(self._tick):
+            self.draw()
 
     def _write(self, text: str) -> None:
         self.stream.write(text)  # type: ignore[attr-defined]
         self.stream.flush()  # type: ignore[attr-defined]
 
-    def run(self, name: str, k: int, total: int) -> None:
-        """A run starts."""
+    def line(self) -> str:
+        """The current status line (without the carriage return)."""
+        with self._lock:
+            head, t = self.head, self.t
+        text = head
+        if t is not None and self.duration:
+            f = min(max(t / self.duration, 0.0), 1.0)
+            done = int(round(f * self.WIDTH))
+            text += f" [{'#' * done}{'.' * (self.WIDTH - done)}] {t:6.1f}/{self.duration:.1f} s"
+        return text + f"  ({self._clock() - self._t0:.1f} s)"
+
+    def draw(self) -> None:
+        """Redraws the status line (terminals only)."""
         if self.tty and self.head:
+            self._write("\r\033[K" + self.line())
+
+    def run(self, name: str, k: int = 0, total: int = 1) -> None:
+        """A task (a scenario run) starts."""
+        if self.tty and self.head:
+            self.draw()
             self._write("\n")
-        self.head = f"[{k + 1}/{total}] {self.scenario}: run {name!r}"
-        self._write(f"{self.head} ..." if self.tty else f"{self.head} ...\n")
+        with self._lock:
+            self.head = f"[{k + 1}/{total}] {self.scenario}: {name}" if total > 1 or k else f"{self.scenario}: {name}"
+            self.t = None
+            self._t0 = self._clock()
+        if self.tty:
+            self.draw()
+        else:
+            self._write(f"{self.head} ...\n")
 
     def sim(self, _name: str, t: float) -> None:
-        """The run reached simulated time ``t``."""
-        if not self.tty:
-            return
-        f = min(max(t / self.duration, 0.0), 1.0)
-        done = int(round(f * self.WIDTH))
-        bar = "#" * done + "." * (self.WIDTH - done)
-        self._write(f"\r{self.head} [{bar}] {t:6.1f}/{self.duration:.1f} s")
+        """The task reached simulated time ``t``."""
+        with self._lock:
+            self.t = t
 
     def close(self) -> None:
-        """All runs are done."""
+        """All tasks are done."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
         if self.tty and self.head:
+            self.draw()
             self._write("\n")
+            self.head = ""
 
 
 def _run_scenario(name: str, runs: list[str] | None, out: str | None, as_json: bool, data: str | None,
@@ -161,11 +227,11 @@ def _run_scenario(name: str, runs: list[str] | None, out: str | None, as_json: b
 
     sc = Scenario.load(name, data_dir=data, variant=variant)
     label = sc.name if sc.variant is None else f"{sc.name} ({sc.variant})"
-    bar = _Progress(label, float(sc.config["duration"]))
-    try:
-        result = sc.run(runs, progress=bar.run, sim_progress=bar.sim)
-    finally:
-        bar.close()
+    cfg = sc.config
+    simulated = cfg.get("planner_bench") is None and (cfg.get("raceline") or {}).get("flying_lap", True)
+    with _Progress(label, float(cfg["duration"]) if simulated else None) as bar:
+        result = sc.run(runs, progress=lambda n, k, total: bar.run(f"run {n!r}", k, total),
+                        sim_progress=bar.sim)
     if out:
         os.makedirs(out, exist_ok=True)
         stem = sc.name if sc.variant is None else f"{sc.name}.{sc.variant}"
@@ -249,10 +315,9 @@ def cmd_tracks(_args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_gg(args: argparse.Namespace) -> int:
-    v = [float(x) for x in args.v.split(",")] if args.v else None
-    g = [float(x) for x in args.g.split(",")] if args.g else None
-    res = generate_gg(
+def _generate(args: argparse.Namespace, v: list[float] | None, g: list[float] | None) -> dict:
+    """``generate_gg`` with the command line's options."""
+    return generate_gg(
         vehicle=args.vehicle,
         out_dir=args.out,
         v=v,
@@ -262,6 +327,14 @@ def cmd_gg(args: argparse.Namespace) -> int:
         threads=args.threads,
         reference=args.compare,
     )
+
+
+def cmd_gg(args: argparse.Namespace) -> int:
+    v = [float(x) for x in args.v.split(",")] if args.v else None
+    g = [float(x) for x in args.g.split(",")] if args.g else None
+    with _Progress("gg") as bar:
+        bar.run("g-g-g-v tables")
+        res = _generate(args, v, g)
     rho = res["rho"]
     print(f"vehicle      {args.vehicle or 'builtin:av21'}")
     print(f"grid         {rho.shape[0]} V x {rho.shape[1]} g x {rho.shape[2]} alpha")
@@ -321,11 +394,9 @@ def _raceline_setup(args: argparse.Namespace) -> tuple[Track, GripMap | None, di
     return track, gm, opts
 
 
-def cmd_raceline(args: argparse.Namespace) -> int:
-    import json
-
-    track, gm, opts = _raceline_setup(args)
-    res = optimize_raceline(
+def _optimize(track: Track, args: argparse.Namespace, gm: GripMap | None, opts: dict) -> dict:
+    """``optimize_raceline`` with the command line's options."""
+    return optimize_raceline(
         track,
         args.gg,
         gm,
@@ -339,6 +410,15 @@ def cmd_raceline(args: argparse.Namespace) -> int:
         fixed_path=np.asarray(args.fixed_path) if args.fixed_path is not None else None,
         out=args.out,
     )
+
+
+def cmd_raceline(args: argparse.Namespace) -> int:
+    import json
+
+    track, gm, opts = _raceline_setup(args)
+    with _Progress("raceline", stream=None if not args.verbose else _Quiet()) as bar:
+        bar.run(f"{'speed profile' if args.fixed_path is not None else 'minimum-lap-time OCP'} on {track.name}")
+        res = _optimize(track, args, gm, opts)
     summary = {
         "track": track.name,
         "lap_time_s": res["lap_time_s"],
@@ -368,7 +448,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.what != "planner":
         raise ValueError(f"unknown benchmark {args.what!r}; available: planner")
     track = _track(args.track)
-    res = bench_planner(track, args.gg, raceline=args.raceline, rounds=args.rounds, per_round=args.per_round)
+    with _Progress("bench") as bar:
+        bar.run(f"planner cycles on {track.name}")
+        res = bench_planner(track, args.gg, raceline=args.raceline, rounds=args.rounds, per_round=args.per_round)
     res = {"benchmark": "planner", "track": track.name, **res}
     if args.json:
         print(json.dumps(res))
