@@ -83,6 +83,24 @@ def test_lvms_outside_pass_shows_the_papers_result(lvms_result):
     assert u["peak_planned_true_utilisation"] > 1.3 >= 1.0 >= g["peak_planned_true_utilisation"]
 
 
+def _need_data() -> None:
+    if default_data_dir() is None:
+        if os.environ.get("CI"):
+            pytest.fail("test data (../shared/data or $GRIPRACE_DATA) missing under CI")
+        pytest.skip("test data missing")
+
+
+def test_lvms_outside_pass_on_the_real_tum_track(tmp_path):
+    """The paper's Las Vegas result on the real TUM LVMS track (variant tum): `--check` holds."""
+    _need_data()
+    r = cli("scenario", "run", "lvms-outside-pass", "--variant", "tum", "--check", "--json")
+    assert r.returncode == 0, r.stdout + r.stderr
+    obj = json.loads(r.stdout)
+    assert obj["variant"] == "tum" and obj["track"].startswith("lvms_3d")
+    runs = {x["belief"]: x for x in obj["runs"]}
+    assert runs["uniform"]["spun"] and not runs["gripmap"]["spun"]
+
+
 def test_yas_lap_gain_is_near_the_papers(tmp_path):
     """The paper's Yas Marina comparison (real data): the 75-100 % GripMap raceline beats the
     uniform-75 % one offline by about the paper's 5.2 %."""
@@ -214,6 +232,7 @@ name = "r"
         (("name = \"r\"", "name = \"r\"\nbeliefs = { b = \"truth\" }"), ValueError, ["no car"]),
         (("track = \"lvms_oval\"", "track = \"nowhere.csv\""), FileNotFoundError, ["nowhere.csv"]),
         (("theta = 1.0", "theta = 1.0\npeak = 2.0"), ValueError, ["peak"]),
+        (("speed = 40.0 }", "speed = 40.0 }\nline_offset = 8.0"), ValueError, ["line_offset = 8", "7.50"]),
     ],
 )
 def test_malformed_scenarios_are_rejected(edit, exc, needles):

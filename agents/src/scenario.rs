@@ -236,7 +236,8 @@ pub struct CarDef {
     pub model: String,
     /// Start state.
     pub start: StartDef,
-    /// Lateral offset of its racing line from the centre line [m] (0).
+    /// Lateral offset of its racing line from the centre line [m] (0): constant over the lap,
+    /// so it must keep [`LINE_EDGE`] from both edges at the track's narrowest point.
     #[serde(default)]
     pub line_offset: f64,
     /// Planner options (the reference's by default); `v_max` also caps its racing line.
@@ -783,7 +784,8 @@ pub struct Prepared {
 
 impl Prepared {
     /// Builds the track and the ground truth; `tables` none: the embedded AV21's g-g-g-v
-    /// tables. Errors name the field (starts off the track, a corner beyond the track).
+    /// tables. Errors name the field (starts off the track, a racing line beyond the
+    /// narrowest point, a corner beyond the track).
     pub fn new(scenario: Scenario, paths: &Paths, tables: Option<Arc<GgTables>>) -> Result<Self> {
         scenario.validate()?;
         let track = Arc::new(paths.track(&scenario.track)?);
@@ -795,6 +797,16 @@ impl Prepared {
                 return Err(Error::invalid(format!(
                     "car[{k}] ({:?}).start.n = {} lies off the track at s = {s:.1} m (edges [{wr:.2}, {wl:.2}] m)",
                     c.name, c.start.n
+                )));
+            }
+        }
+        let (lo, hi) = line_band(&track);
+        for (k, c) in scenario.cars.iter().enumerate() {
+            if !(lo..=hi).contains(&c.line_offset) {
+                return Err(Error::invalid(format!(
+                    "car[{k}] ({:?}).line_offset = {} leaves the track: a racing line keeps {LINE_EDGE} m \
+                     from the edges over the whole lap, so on this track it must lie in [{lo:.2}, {hi:.2}] m",
+                    c.name, c.line_offset
                 )));
             }
         }
@@ -1037,14 +1049,11 @@ impl Prepared {
                 v_max: Some(c.planner.v_max),
                 ..RacelineOptions::default()
             };
-            let grid = crate::raceline::profile::grid(&self.track, opts.ds);
-            let n_line: Vec<f64> = grid
-                .iter()
-                .map(|&s| {
-                    let (wl, wr) = (self.track.w_left(s), self.track.w_right(s));
-                    c.line_offset.clamp(wr + 1.5, wl - 1.5)
-                })
-                .collect();
+            // A constant offset (checked against the narrowest point in `Prepared::new`): a
+            // line clamped node by node would kink where the track narrows, and the kink's
+            // curvature spikes would brake the speed profile.
+            let nodes = crate::raceline::profile::grid(&self.track, opts.ds).len();
+            let n_line = vec![c.line_offset; nodes];
             let line = speed_profile(
                 &self.track,
                 &self.gg_line,
@@ -1211,6 +1220,22 @@ impl Prepared {
             cars: logs,
         })
     }
+}
+
+/// The distance a racing line keeps from the track edges [m].
+pub const LINE_EDGE: f64 = 1.5;
+
+/// The lateral offsets `[lo, hi]` a constant racing line may take on `track`: [`LINE_EDGE`]
+/// inside both edges at every node.
+pub fn line_band(track: &Track) -> (f64, f64) {
+    let nodes = track.nodes();
+    let lo = nodes
+        .w_right
+        .iter()
+        .fold(f64::NEG_INFINITY, |a, &w| a.max(w))
+        + LINE_EDGE;
+    let hi = nodes.w_left.iter().fold(f64::INFINITY, |a, &w| a.min(w)) - LINE_EDGE;
+    (lo, hi)
 }
 
 /// Whether going from `s0` to `s1` (forward, at most half a lap) passes `a`, seam-aware.

@@ -392,3 +392,54 @@ fn prediction_modes_agree() {
         .clone();
     assert_ne!(moving, plans[0]);
 }
+
+/// The racing line's Frenet quantities reproduce the line's own V and accelerations anywhere
+/// between its nodes (`tum-methods.md` §5.2: interpolate the line, derive ṡ, s̈, ṅ, n̈ with the
+/// track's Ω_z there), also where the track's curvature changes within a node interval (the
+/// stadium's straight-to-bend joints) and the line weaves across the track.
+#[test]
+fn racing_line_kinematics_match_the_line_between_nodes() {
+    use griprace_agents::planner::kinematics::frenet_to_velocity;
+    let track = builtin::get("ring").unwrap();
+    let opts = RacelineOptions {
+        ds: 4.0,
+        v_max: Some(60.0),
+        ..RacelineOptions::default()
+    };
+    let gg = GgLookup::new(&uniform_tables(), 0.1, Edge::Clamp).unwrap();
+    let nn = (track.length() / 4.0).ceil() as usize;
+    let h = track.length() / nn as f64;
+    let n_path: Vec<f64> = (0..nn)
+        .map(|k| 3.0 * (std::f64::consts::TAU * k as f64 * h / 250.0).sin())
+        .collect();
+    let line = speed_profile(&track, &gg, None, &VehicleParams::av21(), &n_path, &opts).unwrap();
+    let rl = RacingLine::new(&track, &line).unwrap();
+    let mut worst: f64 = 0.0;
+    for k in 0..(4 * nn) {
+        let s = (k as f64 + 0.37) * h / 4.0;
+        let r = rl.at(s);
+        let tr = track.sample(s);
+        let nd = r.dn * r.s_dot;
+        let ndd = r.ddn * r.s_dot * r.s_dot + r.dn * r.s_ddot;
+        let f = frenet_to_velocity(r.s_dot, r.s_ddot, r.n, nd, ndd, tr.omega_z, tr.domega_z);
+        let i = ((s / h).floor() as usize).min(nn - 1);
+        let (j, w) = ((i + 1) % nn, s / h - i as f64);
+        let lerp = |c: &[f64]| c[i] + w * (c[j] - c[i]);
+        assert!(
+            (f.v - r.v).abs() < 1e-9 * r.v,
+            "V at s = {s}: {} vs {}",
+            f.v,
+            r.v
+        );
+        assert!((f.chi - r.chi).abs() < 1e-9, "χ at s = {s}");
+        worst = worst
+            .max((f.ax - lerp(&line.ax)).abs())
+            .max((f.ay - lerp(&line.ay)).abs());
+    }
+    assert!(worst < 1e-6, "worst acceleration mismatch {worst} m/s²");
+    // The time law: ṡ integrates to the lap time, and s_at_time inverts time_at.
+    assert!((rl.lap_time() - line.lap_time).abs() < 2e-3 * line.lap_time);
+    for s in [0.0, 123.4, 0.5 * track.length(), track.length() - 1.0] {
+        assert!((rl.s_at_time(rl.time_at(s)) - s).abs() < 1e-6, "s = {s}");
+    }
+}

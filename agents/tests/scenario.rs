@@ -60,6 +60,50 @@ fn lvms_outside_pass_shows_the_papers_result() {
     }
 }
 
+/// The same incident on the real TUM Las Vegas track (variant `tum`, needs the data).
+#[test]
+fn lvms_outside_pass_on_the_real_tum_track_shows_the_papers_result() {
+    let sc = scenario::builtin("lvms-outside-pass")
+        .unwrap()
+        .variant("tum")
+        .unwrap();
+    let p = Prepared::new(sc, &paths(), None).unwrap();
+    let u = p.run("uniform", &mut |_| {}).unwrap();
+    let g = p.run("gripmap", &mut |_| {}).unwrap();
+    assert!(
+        u.spun || u.peak_true_utilisation > 1.3,
+        "uniform: spun {} peak {}",
+        u.spun,
+        u.peak_true_utilisation
+    );
+    assert!(
+        !g.spun && g.peak_true_utilisation <= 1.0 && g.peak_planned_true_utilisation <= 1.0,
+        "gripmap: spun {} peak {} planned {}",
+        g.spun,
+        g.peak_true_utilisation,
+        g.peak_planned_true_utilisation
+    );
+    assert!(u.peak_planned_true_utilisation > 1.3);
+    assert!(u.turn_n_min.unwrap() < g.turn_n_min.unwrap());
+}
+
+/// A racing line is a constant offset: one beyond the narrowest point is rejected, naming
+/// the car and the usable band.
+#[test]
+fn a_racing_line_beyond_the_narrowest_point_is_rejected() {
+    let sc = scenario::builtin("lvms-outside-pass")
+        .unwrap()
+        .variant("tum")
+        .unwrap();
+    let mut wide = sc.clone();
+    wide.cars[0].line_offset = 5.0; // the track is 6.37 m wide on the left at s ≈ 1484 m
+    let e = Prepared::new(wide, &paths(), None).unwrap_err().to_string();
+    assert!(
+        e.contains("car[0] (\"ego\").line_offset = 5") && e.contains("4.8"),
+        "{e}"
+    );
+}
+
 #[test]
 fn a_run_is_deterministic() {
     let p = prepared("lvms-outside-pass");

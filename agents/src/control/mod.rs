@@ -31,6 +31,7 @@ use griprace_env_core::track::Track;
 use griprace_env_core::vehicle::CarSignals;
 use griprace_env_core::world::Command;
 
+use crate::planner::poly::Quintic;
 use crate::planner::{TrajPoint, Trajectory};
 
 /// A tracking controller: from the car's signals and the plan, the next command.
@@ -126,6 +127,12 @@ pub fn point_at_s(plan: &Trajectory, s: f64) -> Option<(f64, TrajPoint)> {
 
 /// The reference for a car at the wrapped arc length `s_car` on `track`, `t_in_plan` seconds
 /// into `plan`, chosen by `mode`; `None` when the plan is empty.
+///
+/// Between two samples the plan is interpolated by [`smooth_point`] (the quintic through both
+/// samples' Frenet states), not linearly: the chord of a curved plan lies up to `n̈ Δt²/8` off
+/// it (several cm at the planner's 0.1 s spacing in a corner), which the trackers' lateral and
+/// heading feedback would otherwise chase every planning period, adding ±1–2 m/s² of lateral
+/// demand on top of a plan already at the grip limit.
 pub fn locate(
     track: &Track,
     plan: &Trajectory,
@@ -133,11 +140,11 @@ pub fn locate(
     t_in_plan: f64,
     mode: Reference,
 ) -> Option<Located> {
-    let scheduled = plan.sample(t_in_plan)?;
+    let scheduled = smooth_sample(track, plan, t_in_plan)?;
     let s_u = unwrap_near(track, s_car, scheduled.s);
     let (t, point) = match mode {
         Reference::Time => (t_in_plan.clamp(0.0, plan.duration()), scheduled),
-        Reference::Arc => point_at_s(plan, s_u)?,
+        Reference::Arc => smooth_point_at_s(track, plan, s_u)?,
     };
     Some(Located {
         t,
@@ -145,6 +152,91 @@ pub fn locate(
         scheduled,
         s_car: s_u,
     })
+}
+
+/// The plan at time `t` (clamped to its first and last sample) interpolated by
+/// [`smooth_point`]; `None` when the plan is empty.
+pub fn smooth_sample(track: &Track, plan: &Trajectory, t: f64) -> Option<TrajPoint> {
+    let p = &plan.points;
+    let (first, last) = (p.first()?, p.last()?);
+    if t.is_nan() || t <= first.t {
+        return Some(*first);
+    }
+    if t >= last.t {
+        return Some(*last);
+    }
+    let i = p.partition_point(|q| q.t <= t).clamp(1, p.len() - 1);
+    Some(smooth_point(track, &p[i - 1], &p[i], t))
+}
+
+/// The plan's point at the unwrapped arc length `s` (clamped to the first and last sample) and
+/// its plan time, interpolated by [`smooth_point`] (the time found by Newton's method on the
+/// interpolated `s(t)`, starting from the linear estimate); `None` when the plan is empty.
+/// Needs the plan's `s` non-decreasing.
+pub fn smooth_point_at_s(track: &Track, plan: &Trajectory, s: f64) -> Option<(f64, TrajPoint)> {
+    let p = &plan.points;
+    let (first, last) = (p.first()?, p.last()?);
+    if s.is_nan() || s <= first.s {
+        return Some((first.t, *first));
+    }
+    if s >= last.s {
+        return Some((last.t, *last));
+    }
+    let i = p.partition_point(|q| q.s <= s).clamp(1, p.len() - 1);
+    let (a, b) = (&p[i - 1], &p[i]);
+    let h = b.t - a.t;
+    if !(h > 0.0 && b.s > a.s) {
+        return Some((a.t, *a));
+    }
+    let qs = Quintic::from_bc(0.0, a.s_dot, a.s_ddot, b.s - a.s, b.s_dot, b.s_ddot, h);
+    let target = s - a.s;
+    let mut tau = h * target / (b.s - a.s);
+    for _ in 0..4 {
+        let [x, v, _, _] = qs.eval(tau);
+        if v <= 1e-9 {
+            break;
+        }
+        tau = (tau - (x - target) / v).clamp(0.0, h);
+    }
+    let pt = smooth_point(track, a, b, a.t + tau);
+    Some((pt.t, pt))
+}
+
+/// The plan between its samples `a` and `b` at time `t` (`a.t ≤ t ≤ b.t`): `s` and `n` with
+/// their first two derivatives from the quintics through both samples' `(x, ẋ, ẍ)` (exact for
+/// the planner's quartic and quintic candidates), the velocity heading from them
+/// (`χ = atan2(ṅ, (1 − nΩ_z) ṡ)` with the track's Ω_z at the interpolated `s`), and `V`, `a_x`,
+/// `a_y`, `κ` linearly interpolated (smooth in time; recomputing them from the Frenet
+/// derivatives would mix the interpolants with the track's piecewise Ω_z′).
+pub fn smooth_point(track: &Track, a: &TrajPoint, b: &TrajPoint, t: f64) -> TrajPoint {
+    let h = b.t - a.t;
+    if h.is_nan() || h <= 0.0 {
+        return *a;
+    }
+    let tau = (t - a.t).clamp(0.0, h);
+    let qs = Quintic::from_bc(0.0, a.s_dot, a.s_ddot, b.s - a.s, b.s_dot, b.s_ddot, h);
+    let qn = Quintic::from_bc(a.n, a.n_dot, a.n_ddot, b.n, b.n_dot, b.n_ddot, h);
+    let [ds, s_dot, s_ddot, _] = qs.eval(tau);
+    let [n, n_dot, n_ddot, _] = qn.eval(tau);
+    let s = a.s + ds;
+    let q = 1.0 - n * track.sample(s).omega_z;
+    let lin = TrajPoint::lerp(a, b, tau / h);
+    let chi = if q * s_dot != 0.0 || n_dot != 0.0 {
+        n_dot.atan2(q * s_dot)
+    } else {
+        lin.chi
+    };
+    TrajPoint {
+        t: a.t + tau,
+        s,
+        s_dot,
+        s_ddot,
+        n,
+        n_dot,
+        n_ddot,
+        chi,
+        ..lin
+    }
 }
 
 /// The kinematic lateral acceleration that turns the velocity of a car at lateral offset `n`

@@ -22,7 +22,7 @@ use griprace_env_core::track::Track;
 use griprace_env_core::vehicle::CarSignals;
 use griprace_env_core::world::Command;
 
-use super::{Reference, Tracker, TrackingErrors, locate, parallel_ay, wrap_angle};
+use super::{Reference, Tracker, TrackingErrors, locate, parallel_ay, smooth_sample, wrap_angle};
 use crate::planner::Trajectory;
 
 /// Gains of the [`PointMassTracker`].
@@ -95,7 +95,7 @@ impl PointMassTracker {
         let loc = locate(track, plan, sig.s, t_in_plan, c.reference)?;
         let p = loc.point;
         let ff = if c.preview > 0.0 {
-            plan.sample(loc.t + c.preview)?
+            smooth_sample(track, plan, loc.t + c.preview)?
         } else {
             p
         };

@@ -1,9 +1,21 @@
 //! The offline raceline as the planner sees it (`tum-methods.md` §5.2–5.3 Step 0): periodic
 //! functions of the arc length (n, n′, n″, χ, V, ṡ, s̈) and the raceline's time law, so that
 //! `s_rl(t)` can be read from any start point.
+//!
+//! As in the reference's global-raceline provider (§5.2), the line's own columns — n, χ, V and
+//! the velocity-frame accelerations a_x, a_y — are interpolated linearly at the queried arc
+//! length, and the Frenet quantities ṡ, s̈, ṅ, n̈ are derived there with §2.1 from the track's Ω_z
+//! and Ω_z′ *at that arc length* (the same values the planner's kinematics use). A candidate that
+//! follows the line therefore has exactly the line's V, χ, a_x and a_y wherever it is sampled.
+//! Differencing ṡ and n′ between the line's nodes instead (and interpolating them linearly)
+//! does not: where the reference line's curvature changes within a node interval (tight corners
+//! of a centre line on a coarse grid) the recovered accelerations were off by several m/s², up to
+//! 100× the limits, and the planner found every candidate near the line over the grip limits.
+
+use std::sync::Arc;
 
 use griprace_env_core::error::{Error, Result};
-use griprace_env_core::track::Track;
+use griprace_env_core::track::{Track, TrackSample};
 
 use crate::raceline::Raceline;
 
@@ -26,28 +38,46 @@ pub struct RlPoint {
     pub s_ddot: f64,
 }
 
+/// Sub-steps of the time law per node interval: at most this spacing [m].
+const TIME_STEP_M: f64 = 0.5;
+
 /// The raceline on its uniform, closed s grid, with the derived columns the planner needs.
 #[derive(Debug, Clone)]
 pub struct RacingLine {
+    track: Arc<Track>,
     length: f64,
     ds: f64,
     lap_time: f64,
-    /// Per node: n, dn, ddn, χ, V, ṡ, s̈.
-    cols: [Vec<f64>; 7],
-    /// Time at each node, `t[0] = 0`, increasing; `t(s + L) = t(s) + lap_time`.
+    /// Per node: n, χ, V, a_x, a_y, n′ = tan χ (1 − nΩ_z).
+    cols: [Vec<f64>; 6],
+    /// Sub-steps of the time law per node interval.
+    sub: usize,
+    /// Time at each sub-step `k·ds/sub`, `t[0] = 0`, increasing; `t(s + L) = t(s) + lap_time`.
     t: Vec<f64>,
 }
 
 impl RacingLine {
-    /// Builds the planner's view of `line` (computed on `track`): n′ = tan χ (1 − nΩ_z) exactly,
-    /// n″ and s̈ = ṡ dṡ/ds by periodic central differences. A line off the uniform grid
-    /// `k·L/N` (a reference CSV on its own track grid) is resampled onto it. Errors: fewer than 3
-    /// nodes, s not strictly increasing within [0, L), non-finite or non-positive ṡ.
+    /// Builds the planner's view of `line` (computed on `track`): at any arc length, χ, V, a_x
+    /// and a_y linearly interpolated between the nodes, n by the cubic Hermite through the
+    /// nodes' n and n′, and ṡ = V cos χ/(1 − nΩ_z),
+    /// n′ = tan χ (1 − nΩ_z), s̈ and n″ from the accelerations by `tum-methods.md` §2.1 with the
+    /// track's Ω_z, Ω_z′ there (see the [module docs](self)); the time law is the trapezoid of
+    /// 1/ṡ on sub-steps of at most 0.5 m. A line off the uniform grid `k·L/N` (a reference CSV
+    /// on its own track grid) is resampled onto it. Errors: fewer than 3 nodes, s not strictly
+    /// increasing within [0, L), columns of other lengths than s, non-finite or non-positive ṡ.
     pub fn new(track: &Track, line: &Raceline) -> Result<RacingLine> {
         let nn = line.s.len();
         let length = track.length();
         if nn < 3 {
             return Err(Error::invalid("racing line: fewer than 3 nodes"));
+        }
+        let cols_ok = [&line.n, &line.chi, &line.v, &line.ax, &line.ay]
+            .iter()
+            .all(|c| c.len() == nn);
+        if !cols_ok {
+            return Err(Error::invalid(format!(
+                "racing line: the n, χ, V, a_x and a_y columns must have {nn} entries (as s)"
+            )));
         }
         let ds = length / nn as f64;
         // Off the uniform grid k·L/N (a reference CSV on its track's own grid): resample.
@@ -63,39 +93,47 @@ impl RacingLine {
             resampled = resample(line, length, nn)?;
             &resampled
         };
-        let mut n = Vec::with_capacity(nn);
-        let mut dn = Vec::with_capacity(nn);
-        let mut sd = Vec::with_capacity(nn);
-        for k in 0..nn {
-            let oz = track.sample(line.s[k]).omega_z;
-            let q = 1.0 - line.n[k] * oz;
-            let sdk = line.v[k] * line.chi[k].cos() / q;
-            if !(sdk.is_finite() && sdk > 0.0) {
-                return Err(Error::invalid(format!(
-                    "racing line: ṡ = {sdk} at s = {} m must be finite and > 0",
-                    line.s[k]
-                )));
-            }
-            n.push(line.n[k]);
-            dn.push(line.chi[k].tan() * q);
-            sd.push(sdk);
-        }
-        let cd = |x: &[f64], k: usize| (x[(k + 1) % nn] - x[(k + nn - 1) % nn]) / (2.0 * ds);
-        let ddn: Vec<f64> = (0..nn).map(|k| cd(&dn, k)).collect();
-        let sdd: Vec<f64> = (0..nn).map(|k| sd[k] * cd(&sd, k)).collect();
-        // Time law: the trapezoid of 1/ṡ (as the raceline's own t and lap time).
-        let mut t = vec![0.0; nn];
-        for k in 1..nn {
-            t[k] = t[k - 1] + 0.5 * ds * (1.0 / sd[k - 1] + 1.0 / sd[k]);
-        }
-        let lap_time = t[nn - 1] + 0.5 * ds * (1.0 / sd[nn - 1] + 1.0 / sd[0]);
-        Ok(RacingLine {
+        let sub = ((ds / TIME_STEP_M).ceil() as usize).max(1);
+        let dn: Vec<f64> = (0..nn)
+            .map(|k| line.chi[k].tan() * (1.0 - line.n[k] * track.sample(line.s[k]).omega_z))
+            .collect();
+        let mut rl = RacingLine {
+            track: Arc::new(track.clone()),
             length,
             ds,
-            lap_time,
-            cols: [n, dn, ddn, line.chi.clone(), line.v.clone(), sd, sdd],
-            t,
-        })
+            lap_time: 0.0,
+            cols: [
+                line.n.clone(),
+                line.chi.clone(),
+                line.v.clone(),
+                line.ax.clone(),
+                line.ay.clone(),
+                dn,
+            ],
+            sub,
+            t: Vec::new(),
+        };
+        // Time law: the trapezoid of 1/ṡ on the sub-steps.
+        let m = nn * sub;
+        let h = ds / sub as f64;
+        let mut inv = Vec::with_capacity(m + 1);
+        for k in 0..=m {
+            let s = (k % m) as f64 * h;
+            let sd = rl.at(s).s_dot;
+            if !(sd.is_finite() && sd > 0.0) {
+                return Err(Error::invalid(format!(
+                    "racing line: ṡ = {sd} at s = {s} m must be finite and > 0"
+                )));
+            }
+            inv.push(1.0 / sd);
+        }
+        let mut t = vec![0.0; m];
+        for k in 1..m {
+            t[k] = t[k - 1] + 0.5 * h * (inv[k - 1] + inv[k]);
+        }
+        rl.lap_time = t[m - 1] + 0.5 * h * (inv[m - 1] + inv[m]);
+        rl.t = t;
+        Ok(rl)
     }
 
     /// Lap length [m].
@@ -103,7 +141,7 @@ impl RacingLine {
         self.length
     }
 
-    /// Lap time of the line [s].
+    /// Lap time of the line's time law [s] (within the trapezoid's error of the line's own).
     pub fn lap_time(&self) -> f64 {
         self.lap_time
     }
@@ -111,26 +149,55 @@ impl RacingLine {
     /// Node index and weight of arc length `s` (any real; wrapped).
     #[inline]
     fn locate(&self, s: f64) -> (usize, usize, f64) {
-        let nn = self.t.len();
+        let nn = self.cols[0].len();
         let x = s.rem_euclid(self.length) / self.ds;
         let i = (x.floor() as usize).min(nn - 1);
         (i, (i + 1) % nn, (x - i as f64).clamp(0.0, 1.0))
     }
 
-    /// The racing line at arc length `s` (periodic, linear between nodes).
+    /// The racing line at arc length `s` (periodic; see [`RacingLine::new`]).
     #[inline]
     pub fn at(&self, s: f64) -> RlPoint {
+        self.at_sample(s, &self.track.sample(s))
+    }
+
+    /// [`RacingLine::at`] with the track's sample `tr` at `s` already at hand.
+    #[inline]
+    pub(crate) fn at_sample(&self, s: f64, tr: &TrackSample) -> RlPoint {
         let (i, j, w) = self.locate(s);
         let c = &self.cols;
         let f = |k: usize| c[k][i] + w * (c[k][j] - c[k][i]);
+        let (chi, v, ax, ay) = (f(1), f(2), f(3), f(4));
+        // n: the cubic Hermite through the nodes' n and n′ (a chord of the curved line would
+        // lie centimetres off the n′ given below, a lateral error for the tracker).
+        let (w2, w3) = (w * w, w * w * w);
+        let n = (2.0 * w3 - 3.0 * w2 + 1.0) * c[0][i]
+            + (w3 - 2.0 * w2 + w) * self.ds * c[5][i]
+            + (3.0 * w2 - 2.0 * w3) * c[0][j]
+            + (w3 - w2) * self.ds * c[5][j];
+        // `tum-methods.md` §2.1 (as `EgoState::from_velocity_frame`).
+        let (oz, doz) = (tr.omega_z, tr.domega_z);
+        let q = 1.0 - n * oz;
+        let (sc, cc) = chi.sin_cos();
+        let s_dot = v * cc / q;
+        let n_dot = v * sc;
+        let chi_dot = if v > 1e-9 {
+            (ay - v * oz * s_dot) / v
+        } else {
+            0.0
+        };
+        let s_ddot =
+            ((ax * cc - v * sc * chi_dot) * q + v * cc * (n_dot * oz + n * doz * s_dot)) / (q * q);
+        let n_ddot = ax * sc + v * cc * chi_dot;
+        let dn = n_dot / s_dot;
         RlPoint {
-            n: f(0),
-            dn: f(1),
-            ddn: f(2),
-            chi: f(3),
-            v: f(4),
-            s_dot: f(5),
-            s_ddot: f(6),
+            n,
+            dn,
+            ddn: (n_ddot - dn * s_ddot) / (s_dot * s_dot),
+            chi,
+            v,
+            s_dot,
+            s_ddot,
         }
     }
 
@@ -138,8 +205,15 @@ impl RacingLine {
     #[inline]
     pub fn time_at(&self, s: f64) -> f64 {
         let laps = (s / self.length).floor();
-        let (i, j, w) = self.locate(s);
-        let tj = if j == 0 { self.lap_time } else { self.t[j] };
+        let m = self.t.len();
+        let x = s.rem_euclid(self.length) / (self.ds / self.sub as f64);
+        let i = (x.floor() as usize).min(m - 1);
+        let w = (x - i as f64).clamp(0.0, 1.0);
+        let tj = if i + 1 == m {
+            self.lap_time
+        } else {
+            self.t[i + 1]
+        };
         laps * self.lap_time + self.t[i] + w * (tj - self.t[i])
     }
 
@@ -148,11 +222,11 @@ impl RacingLine {
     pub fn s_at_time(&self, time: f64) -> f64 {
         let laps = (time / self.lap_time).floor();
         let r = time - laps * self.lap_time;
-        let nn = self.t.len();
-        let i = self.t.partition_point(|&x| x <= r).clamp(1, nn) - 1;
+        let m = self.t.len();
+        let i = self.t.partition_point(|&x| x <= r).clamp(1, m) - 1;
         let (t0, t1) = (
             self.t[i],
-            if i + 1 < nn {
+            if i + 1 < m {
                 self.t[i + 1]
             } else {
                 self.lap_time
@@ -163,12 +237,12 @@ impl RacingLine {
         } else {
             0.0
         };
-        laps * self.length + (i as f64 + w) * self.ds
+        laps * self.length + (i as f64 + w) * (self.ds / self.sub as f64)
     }
 }
 
-/// `line`'s columns n, χ, V linearly interpolated (periodically) onto the uniform grid of `nn`
-/// nodes over `length`.
+/// `line`'s columns n, χ, V, a_x, a_y linearly interpolated (periodically) onto the uniform
+/// grid of `nn` nodes over `length`.
 fn resample(line: &Raceline, length: f64, nn: usize) -> Result<Raceline> {
     let m = line.s.len();
     if line.s.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
@@ -196,6 +270,8 @@ fn resample(line: &Raceline, length: f64, nn: usize) -> Result<Raceline> {
         out.n[k] = line.n[a] + w * (line.n[b] - line.n[a]);
         out.chi[k] = line.chi[a] + w * (line.chi[b] - line.chi[a]);
         out.v[k] = line.v[a] + w * (line.v[b] - line.v[a]);
+        out.ax[k] = line.ax[a] + w * (line.ax[b] - line.ax[a]);
+        out.ay[k] = line.ay[a] + w * (line.ay[b] - line.ay[a]);
     }
     Ok(out)
 }

@@ -575,13 +575,21 @@ impl Planner {
             };
             let sdd_e =
                 sdd_rl_t * (sd_e / sd_rl_t).clamp(0.0, 1.0) * (sd0 / sd_rl0).clamp(0.0, 1.0);
+            // Relative mode: a time warp of the racing line, s(t) = s_rl(τ(t)) with the quartic
+            // τ(t) from τ(0) = 0, τ̇(0) = ṡ_0/ṡ_rl(s_0), τ̈(0) from s̈_0, τ̇(T) = ṡ_e/ṡ_rl(T),
+            // τ̈(T) = 0; then ṡ = ṡ_rl(s) τ̇ and s̈ = s̈_rl(s) τ̇² + ṡ_rl(s) τ̈ at the profile's
+            // own s. The reference's offset Δs(t) added to s_rl(t) instead evaluates ṡ_rl, s̈_rl
+            // at s_rl(t) but the geometry at s_rl(t) + Δs: where ṡ_rl changes quickly along s (the
+            // line far inside a tight bend of the reference line, ṡ tripling within 5 m) every
+            // candidate but one exactly on the line's schedule then has wrong accelerations.
             let poly = if relative_long {
+                let r0 = sd0 / sd_rl0;
                 Quartic::from_bc(
                     0.0,
-                    sd0 - sd_rl0,
-                    ego.s_ddot - sdd_rl0,
-                    sd_e - sd_rl_t,
-                    sdd_e - sdd_rl_t,
+                    r0,
+                    (ego.s_ddot - sdd_rl0 * r0 * r0) / sd_rl0,
+                    sd_e / sd_rl_t,
+                    0.0,
                     big_t,
                 )
             } else {
@@ -590,15 +598,23 @@ impl Planner {
             self.long_polys[i] = (poly, relative_long);
             for j in 0..nt {
                 let [x, v, a, _] = poly.eval(self.times[j]);
-                let (s, sd, sdd) = if relative_long {
-                    let (sr, sdr, sddr) = self.rl_t[j];
-                    (x + sr, v + sdr, a + sddr)
+                let (s, warp) = if relative_long {
+                    let s = if j == 0 {
+                        s0
+                    } else {
+                        self.line.s_at_time(t0 + x).max(s0)
+                    };
+                    (s, Some((v, a)))
                 } else {
-                    (x, v, a)
+                    (x, None)
                 };
                 let sw = self.track.wrap_s(s);
                 let tr = self.track.sample(sw);
-                let rl = self.line.at(sw);
+                let rl = self.line.at_sample(sw, &tr);
+                let (sd, sdd) = match warp {
+                    Some((v, a)) => (rl.s_dot * v, rl.s_ddot * v * v + rl.s_dot * a),
+                    None => (v, a),
+                };
                 let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
                 self.long[i * nt + j] = LongPoint {
                     s,
