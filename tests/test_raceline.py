@@ -125,16 +125,22 @@ def test_cli_raceline_from_a_scenario(tmp_path):
     """`griprace raceline --scenario`: the scenario's track, the ego's belief in the chosen run,
     its [raceline] options and the embedded AV21 tables; the lap time is the scenario's own
     offline lap time for that run, and bad combinations are usage errors (exit 2)."""
-    from griprace.scenario import Scenario
+    import os
 
+    from griprace.scenario import Scenario, default_data_dir
+
+    if default_data_dir() is None:  # yas-lap is on the real Yas Marina data
+        if os.environ.get("CI"):
+            pytest.fail("test data (../shared/data or $GRIPRACE_DATA) missing under CI")
+        pytest.skip("test data missing")
     out = tmp_path / "line.csv"
-    args = [sys.executable, "-m", "griprace.cli", "raceline", "--scenario", "yas-lap", "--variant", "road-course"]
+    args = [sys.executable, "-m", "griprace.cli", "raceline", "--scenario", "yas-lap"]
     proc = subprocess.run([*args, "--belief", "gripmap", "--out", str(out), "--json"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
-    assert summary["track"] == "road_course" and out.is_file()
-    scenario = Scenario.load("yas-lap", variant="road-course").run(["gripmap"])["runs"][0]
+    assert summary["track"] == "YasMarina" and out.is_file()
+    scenario = Scenario.load("yas-lap").run(["gripmap"])["runs"][0]  # offline only
     assert summary["lap_time_s"] == pytest.approx(scenario["offline_lap_time_s"], rel=1e-9)
     for bad, needle in (([*args, "--belief", "psychic"], "psychic"),
                         ([*args, "ring"], "come from the scenario"),

@@ -158,15 +158,21 @@ def test_cli_list_and_unknown_names():
     assert r.returncode == 2 and "psychic" in r.stderr
 
 
-def test_cli_runs_a_variant(tmp_path):
-    """yas-lap's built-in road-course variant (no data needed): the offline lap times, the
-    variant named in the JSON and in the output files."""
+def test_cli_runs_a_variant_with_flying_laps(tmp_path):
+    """yas-lap's built-in road-course variant (no data needed): the offline raceline and a
+    flying lap under each belief; the variant is named in the JSON and the output files. The
+    GripMap's lap is faster offline and on the ground truth, and neither run spins."""
     r = cli("scenario", "run", "yas-lap", "--variant", "road-course", "--json", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
     assert (obj["scenario"], obj["variant"], obj["track"]) == ("yas-lap", "road-course", "road_course")
-    u, g = (x["offline_lap_time_s"] for x in obj["runs"])
-    assert g < u  # the GripMap's line is faster than the uniform-75 % one
+    runs = {x["belief"]: x for x in obj["runs"]}
+    u, g = runs["uniform"], runs["gripmap"]
+    assert g["offline_lap_time_s"] < u["offline_lap_time_s"]
+    assert not u["spun"] and not g["spun"]
+    assert g["flying_lap_time_s"] < u["flying_lap_time_s"]
+    for x in (u, g):  # the flying lap is close to the offline line's time
+        assert 1.0 <= x["flying_lap_time_s"] / x["offline_lap_time_s"] < 1.05, x
     assert (tmp_path / "yas-lap.road-course.json").is_file()
     assert (tmp_path / "yas-lap.road-course_speed.png").is_file()
 
