@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -140,7 +141,9 @@ def test_cli_raceline_from_a_scenario(tmp_path):
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["track"] == "YasMarina" and out.is_file()
-    scenario = Scenario.load("yas-lap").run(["gripmap"])["runs"][0]  # offline only
+    text = (Path(__file__).resolve().parents[1] / "tracks" / "scenarios" / "yas-lap.toml").read_text()
+    offline = Scenario.from_toml(text.replace("flying_lap = true", "flying_lap = false"), "yas-lap (offline)")
+    scenario = offline.run(["gripmap"])["runs"][0]
     assert summary["lap_time_s"] == pytest.approx(scenario["offline_lap_time_s"], rel=1e-9)
     for bad, needle in (([*args, "--belief", "psychic"], "psychic"),
                         ([*args, "ring"], "come from the scenario"),

@@ -101,14 +101,18 @@ def test_lvms_outside_pass_on_the_real_tum_track(tmp_path):
     assert runs["uniform"]["spun"] and not runs["gripmap"]["spun"]
 
 
+def _offline_only(name: str) -> Scenario:
+    """A shipped raceline scenario with its flying lap switched off (the OCPs only)."""
+    text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
+    assert "flying_lap = true" in text
+    return Scenario.from_toml(text.replace("flying_lap = true", "flying_lap = false"), f"{name} (offline)")
+
+
 def test_yas_lap_gain_is_near_the_papers(tmp_path):
     """The paper's Yas Marina comparison (real data): the 75-100 % GripMap raceline beats the
-    uniform-75 % one offline by about the paper's 5.2 %."""
-    if default_data_dir() is None:
-        if os.environ.get("CI"):
-            pytest.fail("test data (../shared/data or $GRIPRACE_DATA) missing under CI")
-        pytest.skip("test data missing")
-    runs = {r["belief"]: r for r in Scenario.load("yas-lap").run()["runs"]}
+    uniform-75 % one offline by about the paper's 5.2 % (the flying laps: the Rust test)."""
+    _need_data()
+    runs = {r["belief"]: r for r in _offline_only("yas-lap").run()["runs"]}
     u, g = runs["uniform"]["offline_lap_time_s"], runs["gripmap"]["offline_lap_time_s"]
     assert 0.02 < (u - g) / u < 0.12, (u, g)
 

@@ -129,6 +129,11 @@ pub struct Scenario {
     /// A built-in track name, a track file (relative paths: to the scenario file), or
     /// `data:<path>` under the data directory (`$GRIPRACE_DATA`).
     pub track: String,
+    /// Smooth the track's reference line over this many metres first ([`Track::smoothed`]):
+    /// for noisy surveyed centre lines whose tight corners would make the Frenet frame
+    /// degenerate (none or 0: the track as read; a variant sets 0 to undo its file's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub track_smoothing: Option<f64>,
     /// World step [s] (0.01).
     #[serde(default = "default_dt")]
     pub dt: f64,
@@ -533,6 +538,13 @@ impl Scenario {
                 self.duration
             )));
         }
+        if let Some(l) = self.track_smoothing
+            && !(l.is_finite() && (0.0..=500.0).contains(&l))
+        {
+            return Err(Error::invalid(format!(
+                "track_smoothing = {l} must lie in [0, 500] m (0: none)"
+            )));
+        }
         if !(1..=100_000).contains(&self.log_every) {
             return Err(Error::invalid(format!(
                 "log_every = {} must lie in [1, 100000]",
@@ -788,7 +800,15 @@ impl Prepared {
     /// narrowest point, a corner beyond the track).
     pub fn new(scenario: Scenario, paths: &Paths, tables: Option<Arc<GgTables>>) -> Result<Self> {
         scenario.validate()?;
-        let track = Arc::new(paths.track(&scenario.track)?);
+        let mut track = paths.track(&scenario.track)?;
+        if let Some(l) = scenario.track_smoothing
+            && l > 0.0
+        {
+            track = track
+                .smoothed(l)
+                .map_err(|e| Error::invalid(format!("track_smoothing = {l}: {e}")))?;
+        }
+        let track = Arc::new(track);
         let len = track.length();
         for (k, c) in scenario.cars.iter().enumerate() {
             let s = track.wrap_s(c.start.s);

@@ -222,10 +222,11 @@ fn malformed_scenarios_are_rejected_with_clear_errors() {
     }
 }
 
-/// The paper's Yas Marina result as a scenario: the GripMap raceline is faster offline than
-/// the uniform-75 % one, by about the paper's 5.2 %.
+/// The paper's Yas Marina result as a scenario (real data, reference line smoothed over
+/// 30 m): the GripMap raceline is faster offline than the uniform-75 % one, by about the
+/// paper's 5.2 %, and its flying lap on the ground truth is faster too; neither spins.
 #[test]
-fn yas_lap_gripmap_beats_uniform() {
+fn yas_lap_gripmap_beats_uniform_offline_and_on_a_flying_lap() {
     if common::data_dir().is_none() {
         return;
     }
@@ -233,13 +234,19 @@ fn yas_lap_gripmap_beats_uniform() {
     let u = p.run("uniform", &mut |_| {}).unwrap();
     let g = p.run("gripmap", &mut |_| {}).unwrap();
     let (uo, go) = (u.offline_lap_time_s.unwrap(), g.offline_lap_time_s.unwrap());
+    let (uf, gf) = (u.flying_lap_time_s.unwrap(), g.flying_lap_time_s.unwrap());
     let gain = (uo - go) / uo;
     println!(
-        "yas-lap: offline {uo:.3} / {go:.3} s, gain {:.2} %",
-        100.0 * gain
+        "yas-lap: offline {uo:.3} / {go:.3} s, gain {:.2} %; flying {uf:.3} / {gf:.3} s, gain {:.2} %",
+        100.0 * gain,
+        100.0 * (uf - gf) / uf
     );
     assert!((0.02..0.12).contains(&gain), "offline gain {gain}");
-    assert!(u.flying_lap_time_s.is_none() && u.sim_time == 0.0);
+    assert!(!u.spun && !g.spun);
+    assert!(gf < uf, "flying laps {uf} / {gf}");
+    for (f, o) in [(uf, uo), (gf, go)] {
+        assert!((1.0..1.05).contains(&(f / o)), "flying {f} vs offline {o}");
+    }
 }
 
 /// A variant overlays the file: tables merge key by key, cars and runs by name, other values

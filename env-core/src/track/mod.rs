@@ -8,6 +8,7 @@ pub mod builtin;
 mod frenet;
 pub mod io;
 pub mod procedural;
+mod smooth;
 mod spline;
 
 pub use frenet::Frenet;
