@@ -430,3 +430,31 @@ def test_missing_file(tmp_path):
 def test_directory_is_os_error(tmp_path):
     with pytest.raises(OSError):
         Track.from_file(str(tmp_path), format="tum3d")
+
+
+def _polyline_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance of each point to the closed polyline ``line`` (nearest vertex, then its two
+    adjacent segments)."""
+    k = np.sqrt(((points[:, None, :] - line[None, :, :]) ** 2).sum(axis=2)).argmin(axis=1)
+    best = np.full(len(points), np.inf)
+    for a, b in ((k - 1, k), (k, (k + 1) % len(line))):
+        pa, ab = points - line[a], line[b] - line[a]
+        u = np.clip((pa * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-18), 0.0, 1.0)
+        best = np.minimum(best, np.sqrt(((pa - u[:, None] * ab) ** 2).sum(axis=1)))
+    return best
+
+
+def test_smoothed_keeps_the_edges_and_rejects_bad_lengths():
+    t = Track.builtin("road_course")
+    sm = t.smoothed(20.0)
+    assert isinstance(sm, Track) and sm.name == t.name
+    assert abs(sm.length - t.length) / t.length < 0.01
+    # The smoothed track's edges lie on the original ones (within centimetres).
+    dense = np.arange(0.0, t.length, 0.25)
+    old_l, old_r = t.edges(dense)
+    new_l, new_r = sm.edges(np.linspace(0.0, sm.length, 400, endpoint=False))
+    for new, old in ((new_l, old_l), (new_r, old_r)):
+        assert _polyline_distance(new, old).max() < 0.05
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError):
+            t.smoothed(bad)

@@ -77,6 +77,16 @@ impl PyTrack {
         Ok(PyTrack::new(track))
     }
 
+    /// This track with its reference line smoothed over `length_m` metres (a periodic cubic
+    /// smoothing spline; the edges stay where they are): for noisy surveyed centre lines.
+    fn smoothed(&self, py: Python<'_>, length_m: f64) -> PyResult<Self> {
+        let t = self.inner.clone();
+        let track = py
+            .detach(|| guard("Track.smoothed", || t.smoothed(length_m)))?
+            .py()?;
+        Ok(PyTrack::new(track))
+    }
+
     /// A built-in track by name (see `builtin_tracks()`).
     #[staticmethod]
     fn builtin(name: &str) -> PyResult<Self> {

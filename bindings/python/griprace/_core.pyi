@@ -142,6 +142,11 @@ class Track:
         Raises FileNotFoundError for a missing file and ValueError (naming the file and the
         line) for a malformed one: missing column, non-finite value, non-closed ribbon,
         non-monotonic s, zero width…"""
+    def smoothed(self, length_m: float) -> Track:
+        """This track with its reference line smoothed over ``length_m`` metres (a periodic
+        cubic smoothing spline; the edges stay where they are, within centimetres): for noisy
+        surveyed centre lines whose tight corners make the Frenet frame degenerate. ValueError
+        for a non-positive length or one that pulls the line off the road."""
 
     @staticmethod
     def builtin(name: str) -> Track:
