@@ -18,12 +18,11 @@ fn prepared(name: &str) -> Prepared {
     Prepared::new(scenario::builtin(name).unwrap(), &paths(), None).unwrap()
 }
 
-/// The paper's Las Vegas incident on the built-in oval: without the GripMap the ego tries the
-/// dusty outside and spins (or exceeds 1.3 true utilisation); with it the ego stays within the
-/// limits (≤ 1.0) and does not spin.
-#[test]
-fn lvms_outside_pass_shows_the_papers_result() {
-    let p = prepared("lvms-outside-pass");
+/// Runs `uniform` and `gripmap` of a Las Vegas scenario and checks the paper's result:
+/// without the map the ego spins (or exceeds 1.3 true utilisation) and its plans demand > 1.3
+/// of the true grip (the paper: > 1.4); with it neither exceeds 1.0 and it does not spin; and
+/// without the map it went farther out into the dust.
+fn papers_result(p: Prepared) -> (scenario::RunResult, scenario::RunResult) {
     let u = p.run("uniform", &mut |_| {}).unwrap();
     let g = p.run("gripmap", &mut |_| {}).unwrap();
     assert!(
@@ -38,16 +37,22 @@ fn lvms_outside_pass_shows_the_papers_result() {
         g.spun,
         g.peak_true_utilisation
     );
-    // The paper's measure: the plans demanded > 1.3 of the true grip without the map (the
-    // paper: > 1.4), ≤ 1.0 with it.
     assert!(
         u.peak_planned_true_utilisation > 1.3 && g.peak_planned_true_utilisation <= 1.0,
         "planned true utilisation: uniform {} gripmap {}",
         u.peak_planned_true_utilisation,
         g.peak_planned_true_utilisation
     );
-    // Without the map the ego went out into the dust; with it, it stayed on the grippy line.
     assert!(u.turn_n_min.unwrap() < g.turn_n_min.unwrap());
+    (u, g)
+}
+
+/// The paper's Las Vegas incident on the built-in oval: without the GripMap the ego tries the
+/// dusty outside and spins (or exceeds 1.3 true utilisation); with it the ego stays within the
+/// limits (≤ 1.0) and does not spin.
+#[test]
+fn lvms_outside_pass_shows_the_papers_result() {
+    let (u, g) = papers_result(prepared("lvms-outside-pass"));
     assert!(g.entry_speed_mps.is_some() && u.entry_speed_mps.is_some());
     // Logs: every car, one row per log_every steps, consistent lengths.
     for r in [&u, &g] {
@@ -67,24 +72,7 @@ fn lvms_outside_pass_on_the_real_tum_track_shows_the_papers_result() {
         .unwrap()
         .variant("tum")
         .unwrap();
-    let p = Prepared::new(sc, &paths(), None).unwrap();
-    let u = p.run("uniform", &mut |_| {}).unwrap();
-    let g = p.run("gripmap", &mut |_| {}).unwrap();
-    assert!(
-        u.spun || u.peak_true_utilisation > 1.3,
-        "uniform: spun {} peak {}",
-        u.spun,
-        u.peak_true_utilisation
-    );
-    assert!(
-        !g.spun && g.peak_true_utilisation <= 1.0 && g.peak_planned_true_utilisation <= 1.0,
-        "gripmap: spun {} peak {} planned {}",
-        g.spun,
-        g.peak_true_utilisation,
-        g.peak_planned_true_utilisation
-    );
-    assert!(u.peak_planned_true_utilisation > 1.3);
-    assert!(u.turn_n_min.unwrap() < g.turn_n_min.unwrap());
+    papers_result(Prepared::new(sc, &paths(), None).unwrap());
 }
 
 /// A racing line is a constant offset: one beyond the narrowest point is rejected, naming

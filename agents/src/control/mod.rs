@@ -107,14 +107,10 @@ pub fn unwrap_near(track: &Track, s: f64, s_near: f64) -> f64 {
 /// plan's `s` non-decreasing (a plan that moves forward).
 pub fn point_at_s(plan: &Trajectory, s: f64) -> Option<(f64, TrajPoint)> {
     let p = &plan.points;
-    let (first, last) = (p.first()?, p.last()?);
-    if s.is_nan() || s <= first.s {
-        return Some((first.t, *first));
-    }
-    if s >= last.s {
-        return Some((last.t, *last));
-    }
-    let i = p.partition_point(|q| q.s <= s).clamp(1, p.len() - 1);
+    let i = match bracket(p, |q| q.s, s)? {
+        Bracket::End(q) => return Some((q.t, *q)),
+        Bracket::Between(i) => i,
+    };
     let (a, b) = (&p[i - 1], &p[i]);
     let w = if b.s > a.s {
         (s - a.s) / (b.s - a.s)
@@ -158,15 +154,29 @@ pub fn locate(
 /// [`smooth_point`]; `None` when the plan is empty.
 pub fn smooth_sample(track: &Track, plan: &Trajectory, t: f64) -> Option<TrajPoint> {
     let p = &plan.points;
+    match bracket(p, |q| q.t, t)? {
+        Bracket::End(q) => Some(*q),
+        Bracket::Between(i) => Some(smooth_point(track, &p[i - 1], &p[i], t)),
+    }
+}
+
+/// Where `x` falls among the samples `p` ordered by `key`: at or beyond an end (NaN: the
+/// first), or between samples `i - 1` and `i`; `None` when `p` is empty.
+enum Bracket<'a> {
+    End(&'a TrajPoint),
+    Between(usize),
+}
+
+fn bracket(p: &[TrajPoint], key: impl Fn(&TrajPoint) -> f64, x: f64) -> Option<Bracket<'_>> {
     let (first, last) = (p.first()?, p.last()?);
-    if t.is_nan() || t <= first.t {
-        return Some(*first);
+    if x.is_nan() || x <= key(first) {
+        return Some(Bracket::End(first));
     }
-    if t >= last.t {
-        return Some(*last);
+    if x >= key(last) {
+        return Some(Bracket::End(last));
     }
-    let i = p.partition_point(|q| q.t <= t).clamp(1, p.len() - 1);
-    Some(smooth_point(track, &p[i - 1], &p[i], t))
+    let i = p.partition_point(|q| key(q) <= x).clamp(1, p.len() - 1);
+    Some(Bracket::Between(i))
 }
 
 /// The plan's point at the unwrapped arc length `s` (clamped to the first and last sample) and
@@ -175,14 +185,10 @@ pub fn smooth_sample(track: &Track, plan: &Trajectory, t: f64) -> Option<TrajPoi
 /// Needs the plan's `s` non-decreasing.
 pub fn smooth_point_at_s(track: &Track, plan: &Trajectory, s: f64) -> Option<(f64, TrajPoint)> {
     let p = &plan.points;
-    let (first, last) = (p.first()?, p.last()?);
-    if s.is_nan() || s <= first.s {
-        return Some((first.t, *first));
-    }
-    if s >= last.s {
-        return Some((last.t, *last));
-    }
-    let i = p.partition_point(|q| q.s <= s).clamp(1, p.len() - 1);
+    let i = match bracket(p, |q| q.s, s)? {
+        Bracket::End(q) => return Some((q.t, *q)),
+        Bracket::Between(i) => i,
+    };
     let (a, b) = (&p[i - 1], &p[i]);
     let h = b.t - a.t;
     if !(h > 0.0 && b.s > a.s) {
