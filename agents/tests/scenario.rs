@@ -321,23 +321,8 @@ car = [{ name = "b", start = { s = 50.0 } }, { name = "c", start = { s = 70.0, n
 /// `METRICS` names exactly the metrics of a result; `metrics.report` accepts only those.
 #[test]
 fn metrics_list_is_the_results_fields_and_report_is_checked() {
-    let text = r#"
-name = "m"
-version = 1
-track = "ring"
-duration = 0.5
-[truth]
-kind = "uniform"
-theta = 1.0
-[[car]]
-name = "a"
-start = { s = 0.0, n = 0.0, speed = 20.0 }
-[[run]]
-name = "r"
-[metrics]
-report = ["spun", "mean_speed_mps"]
-"#;
-    let sc = Scenario::from_toml(text, "m.toml").unwrap();
+    let text = format!("{GOOD}[metrics]\nreport = [\"spun\", \"mean_speed_mps\"]\n");
+    let sc = Scenario::from_toml(&text, "m.toml").unwrap();
     assert_eq!(
         sc.metrics.report.as_deref(),
         Some(&["spun".to_string(), "mean_speed_mps".to_string()][..])
@@ -347,7 +332,7 @@ report = ["spun", "mean_speed_mps"]
         .run("r", &mut |_| {})
         .unwrap();
     assert!(
-        r.mean_speed_mps > 15.0 && r.mean_speed_mps < 25.0,
+        r.mean_speed_mps > 30.0 && r.mean_speed_mps < 50.0,
         "{}",
         r.mean_speed_mps
     );
