@@ -1,6 +1,6 @@
 //! Runs a scenario from Rust and prints each run's metrics (no logs) as one JSON line:
 //! `cargo run --release -p griprace-agents --example scenario -- NAME_OR_FILE [--variant V]
-//! [RUN ...]`.
+//! [RUN ...]`. A learning scenario (`[learning]`) prints each run's session instead.
 //! `data:` tracks are read from `$GRIPRACE_DATA` (default `../shared/data`).
 
 use std::path::{Path, PathBuf};
@@ -41,6 +41,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let prepared = Prepared::new(sc, &paths, None)?;
     for run in &runs {
+        if prepared.scenario().learning.is_some() {
+            let r = prepared.learn_run(run, false, &mut |_| {})?;
+            println!("{}", serde_json::to_string(&r)?);
+            continue;
+        }
         let mut r = prepared.run(run, &mut |_| {})?;
         r.cars.clear();
         println!("{}", serde_json::to_string(&r)?);

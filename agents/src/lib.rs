@@ -8,6 +8,7 @@ pub use griprace_env_core as core;
 pub mod agent;
 pub mod control;
 pub mod env;
+pub mod learn;
 pub mod planner;
 pub mod raceline;
 pub mod scenario;

@@ -63,7 +63,11 @@ use crate::raceline::{RacelineOptions, speed_profile};
 pub const FORMAT_VERSION: u32 = 1;
 
 /// The shipped scenarios (`tracks/scenarios/*.toml`), embedded: (name, TOML text).
-pub const BUILTIN: [(&str, &str); 5] = [
+pub const BUILTIN: [(&str, &str); 6] = [
+    (
+        "grip-learning",
+        include_str!("../../tracks/scenarios/grip-learning.toml"),
+    ),
     (
         "lvms-outside-pass",
         include_str!("../../tracks/scenarios/lvms-outside-pass.toml"),
@@ -166,6 +170,12 @@ pub struct Scenario {
     /// interleaved; nothing is simulated.
     #[serde(default)]
     pub planner_bench: Option<PlannerBenchDef>,
+    /// A grip-learning scenario: each run is a session of laps of the ego
+    /// ([`Prepared::learn`]); the runs named in `learning.learn` learn the ego's belief online
+    /// with the baseline estimator, starting from the run's belief as the prior; the others
+    /// keep their belief (the no-map and true-map baselines).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learning: Option<crate::learn::session::LearningDef>,
     /// Variants by name (`[variant.NAME]`): overlays of this file, e.g. the same race on
     /// another track ([`Scenario::variant`]). Tables merge key by key; arrays of tables
     /// whose entries all have a `name` (`car`, `run`) merge entry by entry (new names are
@@ -575,6 +585,17 @@ impl Scenario {
                 b.rounds, b.per_round
             )));
         }
+        if let Some(l) = &self.learning {
+            l.validate()?;
+            for r in &l.learn {
+                self.run_def(r).map_err(|e| Error::invalid(format!("learning.learn: {e}")))?;
+            }
+            if self.planner_bench.is_some() {
+                return Err(Error::invalid(
+                    "a learning scenario ([learning]) cannot be a planner benchmark ([planner_bench]) too",
+                ));
+            }
+        }
         if self.raceline.is_some() && self.planner_bench.is_some() {
             return Err(Error::invalid(
                 "a scenario is a race, a raceline ([raceline]) or a planner benchmark ([planner_bench]), not both",
@@ -781,6 +802,22 @@ impl Paths {
             _ => load_track(spec),
         }
     }
+}
+
+/// Node spacing of the speed profiles of constant-offset racing lines [m].
+pub(crate) const LINE_DS: f64 = 2.0;
+
+/// The world and the agents of one run, built by [`Prepared::setup`].
+pub(crate) struct Setup {
+    pub(crate) world: World,
+    pub(crate) agents: Vec<Option<PlannerAgent>>,
+    /// The measured car.
+    pub(crate) ego: usize,
+    /// The ego's offline raceline: lap time and solve time [s].
+    pub(crate) offline: Option<(f64, f64)>,
+    /// The ego's lateral path, node by node (for new speed profiles), and its node spacing
+    /// as given to the profile grid [m].
+    pub(crate) ego_line: (Vec<f64>, f64),
 }
 
 /// A scenario with its track, maps and racing lines built, ready to run.
@@ -998,16 +1035,19 @@ impl Prepared {
         )
     }
 
-    /// Runs `run` (a run name of the scenario); `progress(t)` is called about every simulated
-    /// second.
-    pub fn run(&self, run: &str, progress: &mut dyn FnMut(f64)) -> Result<RunResult> {
+    /// The world and the agents of run `rd`; `ego_belief` replaces the measured car's belief
+    /// (a learner's first map).
+    pub(crate) fn setup(&self, rd: &RunDef, ego_belief: Option<Arc<GripMap>>) -> Result<Setup> {
         let sc = &self.scenario;
-        let rd = sc.run_def(run)?;
         let params = VehicleParams::av21();
+        let ego = self.ego();
         let mut specs = Vec::with_capacity(sc.cars.len());
         let mut beliefs = Vec::with_capacity(sc.cars.len());
-        for c in &sc.cars {
-            let belief = self.belief_in(rd, c)?;
+        for (i, c) in sc.cars.iter().enumerate() {
+            let belief = match (&ego_belief, i == ego) {
+                (Some(b), true) => Some(b.clone()),
+                _ => self.belief_in(rd, c)?,
+            };
             let mut spec = if c.model == "point_mass" {
                 CarSpec::point_mass()
             } else {
@@ -1040,8 +1080,8 @@ impl Prepared {
             specs,
         )?;
         world.reset(Some(sc.seed))?;
-        let ego = self.ego();
         let mut offline = None;
+        let mut ego_line = (Vec::new(), LINE_DS);
         let mut agents = Vec::with_capacity(sc.cars.len());
         for (i, c) in sc.cars.iter().enumerate() {
             if let (Some(rd), true) = (&sc.raceline, i == ego) {
@@ -1060,32 +1100,70 @@ impl Prepared {
                 )
                 .map_err(|e| Error::invalid(format!("car {:?} offline raceline: {e}", c.name)))?;
                 offline = Some((line.lap_time, line.solve_time_s));
+                ego_line = (line.n.clone(), rd.ds);
                 let rl = RacingLine::new(&self.track, &line)?;
                 agents.push(Some(self.agent(&world, i, c, rl)?));
                 continue;
             }
-            let opts = RacelineOptions {
-                ds: 2.0,
-                v_max: Some(c.planner.v_max),
-                ..RacelineOptions::default()
-            };
             // A constant offset (checked against the narrowest point in `Prepared::new`): a
             // line clamped node by node would kink where the track narrows, and the kink's
             // curvature spikes would brake the speed profile.
-            let nodes = crate::raceline::profile::grid(&self.track, opts.ds).len();
+            let nodes = crate::raceline::profile::grid(&self.track, LINE_DS).len();
             let n_line = vec![c.line_offset; nodes];
-            let line = speed_profile(
-                &self.track,
-                &self.gg_line,
-                beliefs[i].as_deref(),
-                &params,
-                &n_line,
-                &opts,
-            )
-            .map_err(|e| Error::invalid(format!("car {:?} racing line: {e}", c.name)))?;
-            let rl = RacingLine::new(&self.track, &line)?;
+            let rl = self
+                .profile_line(c, beliefs[i].as_deref(), &n_line, LINE_DS)
+                .map_err(|e| Error::invalid(format!("car {:?} racing line: {e}", c.name)))?;
+            if i == ego {
+                ego_line = (n_line, LINE_DS);
+            }
             agents.push(Some(self.agent(&world, i, c, rl)?));
         }
+        Ok(Setup {
+            world,
+            agents,
+            ego,
+            offline,
+            ego_line,
+        })
+    }
+
+    /// The racing line of car `c` along the lateral path `n_line` (the nodes of the profile
+    /// grid of spacing `ds`) with the speed profile under `belief`.
+    pub(crate) fn profile_line(
+        &self,
+        c: &CarDef,
+        belief: Option<&GripMap>,
+        n_line: &[f64],
+        ds: f64,
+    ) -> Result<RacingLine> {
+        let opts = RacelineOptions {
+            ds,
+            v_max: Some(c.planner.v_max),
+            ..RacelineOptions::default()
+        };
+        let line = speed_profile(
+            &self.track,
+            &self.gg_line,
+            belief,
+            &VehicleParams::av21(),
+            n_line,
+            &opts,
+        )?;
+        RacingLine::new(&self.track, &line)
+    }
+
+    /// Runs `run` (a run name of the scenario); `progress(t)` is called about every simulated
+    /// second.
+    pub fn run(&self, run: &str, progress: &mut dyn FnMut(f64)) -> Result<RunResult> {
+        let sc = &self.scenario;
+        let rd = sc.run_def(run)?;
+        let Setup {
+            mut world,
+            mut agents,
+            ego,
+            offline,
+            ..
+        } = self.setup(rd, None)?;
         let mut logs: Vec<CarLog> = sc
             .cars
             .iter()

@@ -124,3 +124,42 @@ fn overasking_grip_reports_slide_then_spin() {
     assert!(slide < spin);
     assert!(w.car(0).spun());
 }
+
+#[test]
+fn belief_can_change_while_the_world_runs() {
+    let mut w = world(vec![CarSpec::point_mass(), CarSpec::single_track()]);
+    assert_eq!(w.belief_version(0), 0);
+    let cmds = [
+        Command::Accel { ax: 1.0, ay: 0.0 },
+        Command::Actuator {
+            steer: 0.0,
+            throttle: 0.3,
+            brake: 0.0,
+        },
+    ];
+    for _ in 0..20 {
+        w.step(&cmds).unwrap();
+    }
+    let grid = *w.truth().grid();
+    let half = Arc::new(GripMap::uniform(grid, 0.5).unwrap());
+    assert_eq!(w.set_belief(1, Some(half.clone())).unwrap(), 1);
+    // The signals describe the new belief at once, before the next step.
+    assert_eq!(w.car(1).signals().theta_belief, 0.5);
+    w.step(&cmds).unwrap();
+    assert_eq!(w.car(1).signals().theta_belief, 0.5);
+    assert_eq!(w.car(1).signals().theta_true, 1.0);
+    assert_eq!(w.belief(1).unwrap().theta()[0], 0.5);
+    assert_eq!(w.set_belief(0, Some(half)).unwrap(), 1);
+    w.step(&cmds).unwrap();
+    assert_eq!(w.car(0).signals().theta_belief, 0.5);
+    assert_eq!(w.set_belief(1, None).unwrap(), 2);
+    assert!(w.belief(1).is_none());
+    // A map of another track or a missing car is refused and changes nothing.
+    let other = Track::circle(150.0, 1500, 8.0).unwrap();
+    let wrong = GripMap::uniform(Grid::for_track(&other, 50, 4, None).unwrap(), 0.9).unwrap();
+    let e = w.set_belief(0, Some(Arc::new(wrong))).unwrap_err().to_string();
+    assert!(e.contains("car 0") && e.contains("s_max"), "{e}");
+    assert!(w.set_belief(7, None).unwrap_err().to_string().contains("car 7"));
+    assert_eq!((w.belief_version(0), w.belief_version(1)), (1, 2));
+    assert_eq!(w.belief(0).unwrap().theta()[0], 0.5);
+}

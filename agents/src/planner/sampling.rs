@@ -382,6 +382,17 @@ fn three_knots(x: f64, k: [(f64, f64); 3]) -> f64 {
     }
 }
 
+fn check_line_length(track: &Track, line: &RacingLine) -> Result<()> {
+    if (line.length() - track.length()).abs() > 1e-6 * track.length() {
+        return Err(Error::invalid(format!(
+            "planner: racing line length {} m differs from the track's {} m",
+            line.length(),
+            track.length()
+        )));
+    }
+    Ok(())
+}
+
 impl Planner {
     /// A planner on `track` following `line` (see [`RacingLine::new`]) under the g-g-g-v
     /// limits `gg` (the reference uses margin 0), for a car of `car_width` × `car_length`.
@@ -394,13 +405,7 @@ impl Planner {
         cfg: PlannerConfig,
     ) -> Result<Planner> {
         cfg.validate()?;
-        if (line.length() - track.length()).abs() > 1e-6 * track.length() {
-            return Err(Error::invalid(format!(
-                "planner: racing line length {} m differs from the track's {} m",
-                line.length(),
-                track.length()
-            )));
-        }
+        check_line_length(track, &line)?;
         for (name, v) in [("car_width", car_width), ("car_length", car_length)] {
             if !(v.is_finite() && v > 0.0 && v < 50.0) {
                 return Err(Error::invalid(format!(
@@ -449,6 +454,15 @@ impl Planner {
         self.valid.resize(c.candidates(), false);
         self.preds.reserve(nt * 8);
         self.out.points.reserve(nt);
+    }
+
+    /// Replaces the racing line (e.g. its speed profile recomputed on an updated belief map);
+    /// the next cycle follows it. Errors (nothing changes): a line of another length than the
+    /// track.
+    pub fn set_racing_line(&mut self, line: RacingLine) -> Result<()> {
+        check_line_length(&self.track, &line)?;
+        self.line = line;
+        Ok(())
     }
 
     /// Sets (or clears) a target end state `(n_end [m], speed_end [m/s])`: while set, each cycle

@@ -172,6 +172,8 @@ pub struct Event {
 pub(crate) struct Slot {
     pub(crate) car: Car,
     pub(crate) belief: Option<Arc<GripMap>>,
+    /// Bumped by every [`World::set_belief`]: what a cache built on the belief keys on.
+    pub(crate) belief_version: u64,
     /// The car still takes part (not crashed out / finished with `stop_at_finish`).
     pub(crate) active: bool,
     pub(crate) was_sliding: bool,
@@ -247,6 +249,7 @@ impl World {
             slots.push(Slot {
                 car,
                 belief: spec.belief.clone(),
+                belief_version: 0,
                 active: true,
                 was_sliding: false,
                 was_spun: false,
@@ -436,6 +439,38 @@ impl World {
     /// The belief map of car `i` (`None`: it believes the truth).
     pub fn belief(&self, i: usize) -> Option<&GripMap> {
         self.slots[i].belief.as_deref()
+    }
+
+    /// The version of car `i`'s belief map: 0 at construction, bumped by every
+    /// [`set_belief`](Self::set_belief). Anything derived from the belief (a racing line's speed
+    /// profile, a planner's cache) is current while the version it was built at is.
+    pub fn belief_version(&self, i: usize) -> u64 {
+        self.slots[i].belief_version
+    }
+
+    /// Replaces car `i`'s belief map while the world runs (an online grip estimate); the next
+    /// step and every planner reading [`belief`](Self::belief) see the new map. `None`: the car
+    /// believes the truth. Returns the new [`belief_version`](Self::belief_version). Errors
+    /// (nothing changes): no car `i`, a map for a track of another length.
+    pub fn set_belief(&mut self, i: usize, belief: Option<Arc<GripMap>>) -> Result<u64> {
+        if i >= self.slots.len() {
+            return Err(Error::invalid(format!(
+                "set_belief: car {i} does not exist (the world has {} cars)",
+                self.slots.len()
+            )));
+        }
+        if let Some(b) = &belief {
+            b.check_track(&self.track)
+                .map_err(|e| Error::invalid(format!("car {i}: belief map: {e}")))?;
+        }
+        let slot = &mut self.slots[i];
+        slot.belief = belief;
+        slot.belief_version += 1;
+        if let Car::SingleTrack(c) = &mut slot.car {
+            // The signals (θ and utilisation under the belief) describe the new map at once.
+            c.refresh(&self.track, &self.truth, slot.belief.as_deref())?;
+        }
+        Ok(slot.belief_version)
     }
 
     /// Whether car `i` still takes part.

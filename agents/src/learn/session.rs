@@ -1,0 +1,356 @@
+//! Closed-loop learning sessions: the measured car of a scenario drives lap after lap while a
+//! [`GripLearner`] watches it; at every crossing of the line (and after every spin) the learner
+//! publishes a new belief map, the world takes it ([`World::set_belief`]), the car's racing line
+//! gets a new speed profile on it and its planner replans on it. A spin ends the lap attempt:
+//! the world is reset to the scenario's start, the learner keeps what it learned.
+//!
+//! Each lap attempt is recorded with the error of the map it was driven on against the ground
+//! truth ([`map_error`]), its lap time (completed laps) and its slides; the published maps are
+//! kept for the convergence plot, the per-step features on request.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use griprace_env_core::error::{Error, Result};
+use griprace_env_core::gripmap::{Grid, GripMap};
+use griprace_env_core::world::{Command, EventKind};
+
+use super::{
+    BaselineEstimator, EstimatorConfig, FeatureLog, FixedBelief, GripLearner, MapError, Sample,
+    map_error,
+};
+use crate::agent::step_agents;
+use crate::scenario::{Prepared, Setup};
+
+fn six() -> usize {
+    6
+}
+fn ten() -> usize {
+    10
+}
+
+/// The `[learning]` section of a scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningDef {
+    /// Lap attempts per session after the out-lap (6): completed laps and spins.
+    #[serde(default = "six")]
+    pub laps: usize,
+    /// The session stops after this many spins (10).
+    #[serde(default = "ten")]
+    pub max_spins: usize,
+    /// Runs whose measured car learns its belief online (the baseline estimator, the run's
+    /// belief as its prior); the other runs keep their belief.
+    #[serde(default)]
+    pub learn: Vec<String>,
+    /// Options of the baseline estimator.
+    #[serde(default)]
+    pub estimator: EstimatorConfig,
+}
+
+impl LearningDef {
+    /// Checks every option; the message names it and its range.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=200).contains(&self.laps) {
+            return Err(Error::invalid(format!(
+                "learning.laps = {} must lie in [1, 200]",
+                self.laps
+            )));
+        }
+        if !(1..=200).contains(&self.max_spins) {
+            return Err(Error::invalid(format!(
+                "learning.max_spins = {} must lie in [1, 200]",
+                self.max_spins
+            )));
+        }
+        self.estimator
+            .validate()
+            .map_err(|e| Error::invalid(format!("learning.{e}")))
+    }
+}
+
+/// Options of one session.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SessionConfig {
+    /// Lap attempts after the out-lap.
+    pub laps: usize,
+    /// Stop after this many spins.
+    pub max_spins: usize,
+    /// Keep the per-step features of the measured car ([`SessionResult::features`]).
+    pub record_features: bool,
+}
+
+impl SessionConfig {
+    /// The session of a scenario's `[learning]` section.
+    pub fn from_def(d: &LearningDef, record_features: bool) -> SessionConfig {
+        SessionConfig {
+            laps: d.laps,
+            max_spins: d.max_spins,
+            record_features,
+        }
+    }
+}
+
+/// One lap attempt of a session.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LapRecord {
+    /// Attempt number (1-based; the out-lap is not one).
+    pub lap: usize,
+    /// Lap time [s]; `None` when the attempt ended in a spin.
+    pub time_s: Option<f64>,
+    /// The attempt ended in a spin.
+    pub spun: bool,
+    /// Where the spin happened: arc length [m] and speed [m/s].
+    pub spin_at: Option<(f64, f64)>,
+    /// Slides started during the attempt.
+    pub slides: u32,
+    /// Peak true tyre utilisation during the attempt.
+    pub peak_true_utilisation: f64,
+    /// The error of the map the attempt was driven on (cells visited so far).
+    pub error: MapError,
+    /// The belief version the attempt was driven on.
+    pub belief_version: u64,
+}
+
+/// What a session did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionResult {
+    /// The run.
+    pub run: String,
+    /// The learner's name.
+    pub learner: String,
+    /// The lap attempts in order.
+    pub laps: Vec<LapRecord>,
+    /// Spins (out-lap included).
+    pub spins: usize,
+    /// Completed laps.
+    pub completed_laps: usize,
+    /// Fastest completed lap [s].
+    pub best_lap_s: Option<f64>,
+    /// The last attempt's lap time [s] (`None`: it spun).
+    pub last_lap_s: Option<f64>,
+    /// The error of the first map (before any driving) over the cells the session visited.
+    pub initial_error: MapError,
+    /// The error of the last published map over the cells the session visited.
+    pub final_error: MapError,
+    /// Simulated time [s], resets included.
+    pub sim_time: f64,
+    /// The grid of the published maps.
+    #[serde(skip)]
+    pub grid: Option<Grid>,
+    /// θ of every published map, in order: the first map, then one after each line crossing
+    /// or spin (row-major cells of `grid`).
+    #[serde(skip)]
+    pub maps: Vec<Vec<f64>>,
+    /// Lap attempt each published map was published after (0: before driving; the out-lap
+    /// also gives 0).
+    #[serde(skip)]
+    pub map_laps: Vec<usize>,
+    /// Cells of `grid` the car visited.
+    #[serde(skip)]
+    pub visited: Vec<bool>,
+    /// Per-step features of the measured car (when recorded).
+    #[serde(skip)]
+    pub features: Option<FeatureLog>,
+}
+
+impl Prepared {
+    /// The learner of run `run` of a `[learning]` scenario: the baseline estimator starting
+    /// at the run's belief when the run is in `learning.learn`, else that belief, fixed.
+    pub fn learner(&self, run: &str) -> Result<Box<dyn GripLearner>> {
+        let sc = self.scenario();
+        let def = sc.learning.as_ref().ok_or_else(|| {
+            Error::invalid(format!(
+                "scenario {:?} has no [learning] section",
+                sc.name
+            ))
+        })?;
+        let belief = self.belief_of(run, None)?;
+        Ok(if def.learn.iter().any(|r| r == run) {
+            Box::new(BaselineEstimator::new(&belief, def.estimator.clone())?)
+        } else {
+            Box::new(FixedBelief::new(run, (*belief).clone()))
+        })
+    }
+
+    /// Runs the learning session of `run` with its [`learner`](Self::learner) and the
+    /// scenario's `[learning]` options.
+    pub fn learn_run(
+        &self,
+        run: &str,
+        record_features: bool,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<SessionResult> {
+        let def = self.scenario().learning.clone().ok_or_else(|| {
+            Error::invalid(format!(
+                "scenario {:?} has no [learning] section",
+                self.scenario().name
+            ))
+        })?;
+        let mut learner = self.learner(run)?;
+        self.learn(
+            run,
+            learner.as_mut(),
+            &SessionConfig::from_def(&def, record_features),
+            progress,
+        )
+    }
+
+    /// A learning session of run `run` (see the [module docs](self)) with `learner` as the
+    /// measured car's belief; `progress(t)` about every simulated second. Errors: an unknown
+    /// run, a learner failure (e.g. a map for another track), a world or planner failure.
+    pub fn learn(
+        &self,
+        run: &str,
+        learner: &mut dyn GripLearner,
+        cfg: &SessionConfig,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<SessionResult> {
+        let sc = self.scenario();
+        let rd = sc.run_def(run)?;
+        let first = Arc::new(learner.publish()?);
+        first
+            .check_track(self.track())
+            .map_err(|e| Error::invalid(format!("learner {:?}: {e}", learner.name())))?;
+        let Setup {
+            mut world,
+            mut agents,
+            ego,
+            ego_line,
+            ..
+        } = self.setup(rd, Some(first.clone()))?;
+        let car_def = &sc.cars[ego];
+        let grid = *first.grid();
+        let base_gg = world.gg().clone();
+        let mut current = first.clone();
+        let mut visited = vec![false; grid.n_cells()];
+        let mut maps = vec![first.channel(0)[..grid.n_cells()].to_vec()];
+        let mut map_laps = vec![0];
+        let mut features = cfg.record_features.then(FeatureLog::new);
+        let mut laps: Vec<LapRecord> = Vec::new();
+        let (mut spins, mut episode, mut lap_count) = (0usize, 0u32, 0u32);
+        // The attempt in progress: out-lap until the first line crossing after a (re)start.
+        let mut out_lap = true;
+        let (mut slides, mut peak_u) = (0u32, 0.0_f64);
+        let mut commands: Vec<Command> = Vec::with_capacity(world.n_cars());
+        let (mut elapsed, mut last_progress) = (0.0, 0.0);
+        // A lap slower than this is a stuck car: the session fails rather than loops.
+        let attempt_limit = (self.track().length() / 5.0).max(120.0);
+        let mut attempt_start = 0.0;
+        let apply = |world: &mut griprace_env_core::world::World,
+                         agents: &mut [Option<crate::agent::PlannerAgent>],
+                         map: &Arc<GripMap>|
+         -> Result<u64> {
+            let v = world.set_belief(ego, Some(map.clone()))?;
+            let line = self
+                .profile_line(car_def, Some(map), &ego_line.0, ego_line.1)
+                .map_err(|e| Error::invalid(format!("racing line on the learned map: {e}")))?;
+            if let Some(a) = agents[ego].as_mut() {
+                a.planner_mut().set_racing_line(line)?;
+            }
+            Ok(v)
+        };
+        let mut version = world.belief_version(ego);
+        while laps.len() < cfg.laps && spins < cfg.max_spins {
+            step_agents(
+                &mut world,
+                &mut agents,
+                &mut |_, _| Command::Idle,
+                &mut commands,
+            )?;
+            let sig = *world.car(ego).signals();
+            let x = Sample::from_world(&world, ego, &commands[ego], &base_gg, &current, lap_count);
+            visited[x.cell_i as usize * grid.n_lat() + x.cell_j as usize] = true;
+            learner.observe(&x)?;
+            if let Some(f) = features.as_mut() {
+                f.push(&x, episode, ego, sig.theta_true);
+            }
+            peak_u = peak_u.max(sig.utilisation_true);
+            let mut crossed = None;
+            for e in world.events() {
+                match e.kind {
+                    EventKind::SlideStart if e.car == ego => slides += 1,
+                    EventKind::Lap { time, .. } if e.car == ego => crossed = Some(time),
+                    _ => {}
+                }
+            }
+            if world.time() - last_progress >= 1.0 {
+                last_progress = world.time();
+                progress(elapsed + world.time());
+            }
+            let stuck = world.time() - attempt_start > attempt_limit;
+            if stuck {
+                return Err(Error::invalid(format!(
+                    "learning session {run:?}: the car made no lap in {attempt_limit:.0} s (stuck at s = {:.1} m)",
+                    sig.s
+                )));
+            }
+            if crossed.is_none() && !sig.spun {
+                continue;
+            }
+            if !out_lap || sig.spun {
+                laps.push(LapRecord {
+                    lap: laps.len() + 1,
+                    time_s: if sig.spun { None } else { crossed },
+                    spun: sig.spun,
+                    spin_at: sig.spun.then_some((sig.s, sig.speed)),
+                    slides,
+                    peak_true_utilisation: peak_u,
+                    error: map_error(&current, self.truth(), &visited)?,
+                    belief_version: version,
+                });
+            }
+            if sig.spun {
+                spins += 1;
+            } else {
+                lap_count += 1;
+            }
+            slides = 0;
+            peak_u = 0.0;
+            if sig.spun {
+                learner.end_visit()?;
+            }
+            let next = Arc::new(learner.publish()?);
+            maps.push(next.channel(0)[..grid.n_cells()].to_vec());
+            map_laps.push(laps.len());
+            if sig.spun {
+                elapsed += world.time();
+                world.reset(Some(sc.seed))?;
+                episode += 1;
+                out_lap = true;
+                attempt_start = 0.0;
+            } else {
+                out_lap = false;
+                attempt_start = world.time();
+            }
+            if next.grid() != &grid {
+                return Err(Error::invalid(format!(
+                    "learner {:?} published a map of another grid than its first",
+                    learner.name()
+                )));
+            }
+            version = apply(&mut world, &mut agents, &next)?;
+            current = next;
+        }
+        elapsed += world.time();
+        let completed: Vec<f64> = laps.iter().filter_map(|l| l.time_s).collect();
+        Ok(SessionResult {
+            run: run.to_string(),
+            learner: learner.name().to_string(),
+            spins,
+            completed_laps: completed.len(),
+            best_lap_s: completed.iter().copied().reduce(f64::min),
+            last_lap_s: laps.last().and_then(|l| l.time_s),
+            initial_error: map_error(&first, self.truth(), &visited)?,
+            final_error: map_error(&current, self.truth(), &visited)?,
+            laps,
+            sim_time: elapsed,
+            grid: Some(grid),
+            maps,
+            map_laps,
+            visited,
+            features,
+        })
+    }
+}
