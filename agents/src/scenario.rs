@@ -588,7 +588,8 @@ impl Scenario {
         if let Some(l) = &self.learning {
             l.validate()?;
             for r in &l.learn {
-                self.run_def(r).map_err(|e| Error::invalid(format!("learning.learn: {e}")))?;
+                self.run_def(r)
+                    .map_err(|e| Error::invalid(format!("learning.learn: {e}")))?;
             }
             if self.planner_bench.is_some() {
                 return Err(Error::invalid(

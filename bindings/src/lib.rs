@@ -9,6 +9,7 @@ mod env;
 mod errors;
 mod gg;
 mod gripmap;
+mod learn;
 mod planner;
 mod raceline;
 mod render;
@@ -30,6 +31,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gg::generate_gg, m)?)?;
     m.add_function(wrap_pyfunction!(raceline::optimize_raceline, m)?)?;
     m.add_function(wrap_pyfunction!(planner::bench_planner, m)?)?;
+    m.add_function(wrap_pyfunction!(learn::feature_columns, m)?)?;
+    m.add(
+        "FEATURE_SCHEMA_VERSION",
+        griprace_agents::learn::SCHEMA_VERSION,
+    )?;
     m.add("THETA_MIN", griprace_env_core::gripmap::THETA_MIN)?;
     m.add("THETA_MAX", griprace_env_core::gripmap::THETA_MAX)?;
     Ok(())

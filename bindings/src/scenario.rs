@@ -5,17 +5,20 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
 use crate::errors::{PyResultExt, guard, value_error};
 use crate::gripmap::PyGripMap;
+use crate::learn;
 use crate::track::PyTrack;
 
 /// A prepared scenario: its track, ground truth and cars built, ready to run.
 #[pyclass(name = "ScenarioCore", module = "griprace._core", frozen)]
 pub struct PyScenario {
     inner: Arc<Prepared>,
+    paths: Paths,
 }
 
 fn select(sc: Scenario, variant: Option<&str>) -> PyResult<Scenario> {
@@ -29,7 +32,10 @@ fn prepare(py: Python<'_>, sc: Scenario, paths: Paths) -> PyResult<PyScenario> {
     let p = py
         .detach(|| guard("ScenarioCore", || Prepared::new(sc, &paths, None)))?
         .py()?;
-    Ok(PyScenario { inner: Arc::new(p) })
+    Ok(PyScenario {
+        inner: Arc::new(p),
+        paths,
+    })
 }
 
 #[pymethods]
@@ -83,6 +89,41 @@ impl PyScenario {
                 data: data_dir,
             },
         )
+    }
+
+    /// The same scenario (its paths and selected variant) with its configuration replaced by
+    /// `config_json` (the scenario as JSON, in the shape of `config_json`: e.g. with another
+    /// seed or fewer laps), validated and prepared again.
+    fn with_config(&self, py: Python<'_>, config_json: &str) -> PyResult<Self> {
+        let mut sc: Scenario = serde_json::from_str(config_json)
+            .map_err(|e| value_error(format!("scenario configuration: {e}")))?;
+        sc.selected_variant = self.inner.scenario().selected_variant.clone();
+        prepare(py, sc, self.paths.clone())
+    }
+
+    /// The scenario's `[learning]` section as a dict (every default filled in), or `None`.
+    #[getter]
+    fn learning<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        learn::learning_dict(py, &self.inner)
+    }
+
+    /// The learning session of run `run` (the scenario's `[learning]` options). `estimator`
+    /// none: the scenario's own learner for the run (the baseline estimator for the runs in
+    /// `learning.learn`, the run's belief fixed otherwise); else a Python object with
+    /// `update(batch) -> theta` (and optionally `reset(prior, grid) -> theta | None`: the first
+    /// map, default the prior). Returns a dict:
+    /// `result`, `maps`, `map_laps`, `visited`, `truth`, `grid`, `features` (see the stubs).
+    /// The GIL is released while it runs; `progress(t)` gets the simulated time.
+    #[pyo3(signature = (run, estimator = None, record_features = false, progress = None))]
+    fn learn<'py>(
+        &self,
+        py: Python<'py>,
+        run: &str,
+        estimator: Option<Py<PyAny>>,
+        record_features: bool,
+        progress: Option<Py<PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        learn::learn(py, &self.inner, run, estimator, record_features, progress)
     }
 
     /// The names of its variants.

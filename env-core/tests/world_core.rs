@@ -157,9 +157,17 @@ fn belief_can_change_while_the_world_runs() {
     // A map of another track or a missing car is refused and changes nothing.
     let other = Track::circle(150.0, 1500, 8.0).unwrap();
     let wrong = GripMap::uniform(Grid::for_track(&other, 50, 4, None).unwrap(), 0.9).unwrap();
-    let e = w.set_belief(0, Some(Arc::new(wrong))).unwrap_err().to_string();
+    let e = w
+        .set_belief(0, Some(Arc::new(wrong)))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("car 0") && e.contains("s_max"), "{e}");
-    assert!(w.set_belief(7, None).unwrap_err().to_string().contains("car 7"));
+    assert!(
+        w.set_belief(7, None)
+            .unwrap_err()
+            .to_string()
+            .contains("car 7")
+    );
     assert_eq!((w.belief_version(0), w.belief_version(1)), (1, 2));
     assert_eq!(w.belief(0).unwrap().theta()[0], 0.5);
 }

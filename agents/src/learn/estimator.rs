@@ -1,24 +1,29 @@
-//! The baseline online grip estimator: per GripMap cell a Gaussian belief over θ (mean μ,
-//! variance P) that starts at a prior map, updated once per visit of the car to the cell from
-//! what the car experienced there, with a forgetting factor.
+//! The baseline online grip estimator: per GripMap cell a belief over θ — the prior
+//! `N(θ₀, σ₀²)` of the prior map, truncated to the interval `[lo, hi]` the car's experience
+//! leaves open — updated once per visit of the car to the cell, with a forgetting factor.
 //!
 //! What a visit tells: the car's achieved apparent acceleration, measured against the g-g-g-v
 //! limits at θ = 1 (the base utilisation `u`, see [`Sample::util_base`]), is a lower bound on the
-//! cell's θ when the car stayed in grip (the road delivered `u`), and an upper bound when it
-//! slid (the road could not deliver more than `u`). Both are censored measurements; with a
-//! measurement noise `r` their likelihoods are probit terms, `Φ((θ − u)/r)` and `Φ((u − θ)/r)`,
-//! and each visit's update is the moment-matched Gaussian (assumed-density filtering):
+//! cell's θ when the car stayed in grip (the road delivered `u`: `lo ← max(lo, u − r)`), and an
+//! upper bound when it slid (the road could not deliver more: `hi ← min(hi, u + r)`, for the
+//! cell and its eight neighbours: grip varies smoothly, and a slide is costly), r being the
+//! measurement noise. The posterior is then the prior truncated to `[lo, hi]`, whose mean
+//! μ and standard deviation σ are closed-form (the truncated normal's moments): exact for
+//! bounded observations, and — unlike a Gaussian filter fed the same bound again and again —
+//! not overconfident. Visits far below the limit carry no information about it and are
+//! skipped: a visit is evidence when its peak `u` reaches `evidence_min` × the cell's published
+//! θ, or when the car slid. Forgetting: before each evidence update the bounds relax towards
+//! `[theta_min, theta_max]` by the factor λ_f (`lo ← θ_min + λ_f (lo − θ_min)`, likewise `hi`),
+//! so old evidence fades and the estimate follows a road that changes.
 //!
-//! `c = √(P + r²)`, `z = ±(μ − u)/c`, `λ = φ(z)/Φ(z)`, `μ ← μ ± P/c·λ`,
-//! `P ← P·(1 − P/c²·λ(λ + z))` (+ for a visit in grip, − for a slide).
-//!
-//! A visit in grip therefore only raises μ, a slide only lowers it. Visits far below the limit
-//! carry no information about the limit and are skipped: a visit is evidence only when its peak
-//! `u` reaches `evidence_min` × the published θ of the cell, or when the car slid. Before each
-//! update the variance is divided by the forgetting factor (`P ← min(P/λ_f, σ₀²)`: after k newer
-//! visits an old one weighs `λ_f^k`), so the estimate follows a road that changes. The map the
-//! planner gets is the lower confidence bound `μ − κ·√P`, clipped to `[theta_min, theta_max]`:
-//! the estimator starts conservative (the prior minus κσ₀) and a cell moves only with evidence.
+//! The map the planner gets starts conservative, at the prior's lower confidence bound
+//! `θ₀ − κσ₀`, and moves only with evidence: an evidence visit in grip lets the cell grow to
+//! `(1 + probe)` × the highest utilisation the car has held there (one probing step above the
+//! grip it has shown), never above the posterior's upper confidence bound `μ + κσ` nor above
+//! a slide's bound; a slide drops it to at most the utilisation the slide began at. So where the
+//! car holds its line near the believed limit the planner may ask a little more next time, and a
+//! slide, when it comes, overshoots the road by a few per cent: the iterative refinement of a
+//! GripMap over test laps, automated.
 
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gripmap::{Grid, GripMap};
@@ -31,18 +36,26 @@ use super::{GripLearner, Sample};
 pub struct EstimatorConfig {
     /// Standard deviation σ₀ of the prior around the prior map (default 0.1).
     pub prior_sigma: f64,
-    /// Measurement noise r of one visit's peak utilisation as a bound on θ (default 0.03).
+    /// Measurement noise r of one visit's peak utilisation as a bound on θ (default 0.01).
     pub noise: f64,
-    /// Forgetting factor λ_f per evidence visit, in (0, 1] (1: never forget; default 0.9).
+    /// Forgetting factor λ_f of the bounds per evidence visit, in (0, 1] (1: never forget;
+    /// default 0.98).
     pub forgetting: f64,
     /// A visit in grip is evidence when its peak base utilisation reaches this fraction of the
-    /// cell's published θ (default 0.9).
+    /// cell's published θ (default 0.8).
     pub evidence_min: f64,
-    /// κ: the published map is `μ − κ·σ` (default 1).
+    /// κ of the confidence bounds: the first map is `θ₀ − κσ₀`, no map exceeds `μ + κσ`
+    /// (default 1).
     pub confidence: f64,
-    /// Lower clip of the published θ (default 0.3).
+    /// Probing step: a cell's published θ stays within `(1 + probe)` × the highest utilisation
+    /// the car has held there in grip (default 0.15). It must exceed the planner's and the
+    /// racing line's margins on the limits (the car drives at about 90 % of its map), or the
+    /// map cannot grow; the car then asks for at most about `0.9 (1 + probe)` × the grip it has
+    /// shown, so a slide overshoots the road by a few per cent.
+    pub probe: f64,
+    /// Lower clip of θ (default 0.3).
     pub theta_min: f64,
-    /// Upper clip of the published θ (default 1.5).
+    /// Upper clip of θ (default 1.5).
     pub theta_max: f64,
 }
 
@@ -50,10 +63,11 @@ impl Default for EstimatorConfig {
     fn default() -> Self {
         EstimatorConfig {
             prior_sigma: 0.1,
-            noise: 0.03,
-            forgetting: 0.9,
-            evidence_min: 0.9,
+            noise: 0.01,
+            forgetting: 0.98,
+            evidence_min: 0.8,
             confidence: 1.0,
+            probe: 0.15,
             theta_min: 0.3,
             theta_max: 1.5,
         }
@@ -79,6 +93,7 @@ impl EstimatorConfig {
         check("forgetting", self.forgetting, 0.0, 1.0, true)?;
         check("evidence_min", self.evidence_min, 0.0, 1.0, false)?;
         check("confidence", self.confidence, 0.0, 5.0, false)?;
+        check("probe", self.probe, 0.0, 1.0, false)?;
         check("theta_min", self.theta_min, 0.0, 1.0, true)?;
         check("theta_max", self.theta_max, 1.0, 3.0, false)?;
         Ok(())
@@ -99,12 +114,20 @@ pub struct BaselineEstimator {
     cfg: EstimatorConfig,
     grid: Grid,
     track_name: String,
+    /// The prior mean θ₀ per cell.
+    prior: Vec<f64>,
+    /// The interval the evidence leaves open, per cell.
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// Posterior mean and standard deviation per cell.
     mean: Vec<f64>,
-    var: Vec<f64>,
+    sigma: Vec<f64>,
+    /// The published θ per cell.
+    published: Vec<f64>,
     /// Evidence visits per cell.
     evidence: Vec<u32>,
     visit: Option<Visit>,
-    /// Evidence visits that raised / lowered a cell.
+    /// Evidence visits in grip / with a slide.
     raised: u64,
     lowered: u64,
 }
@@ -113,13 +136,39 @@ fn phi(z: f64) -> f64 {
     (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt()
 }
 
-/// φ(z)/Φ(z), stable for very negative z (the asymptote −z).
-fn mills(z: f64) -> f64 {
-    if z < -30.0 {
-        return -z;
+/// Φ(b) − Φ(a) for a ≤ b, accurate in both tails.
+fn mass(a: f64, b: f64) -> f64 {
+    let q = |z: f64| 0.5 * libm::erfc(z / std::f64::consts::SQRT_2); // 1 − Φ(z)
+    if a > 0.0 { q(a) - q(b) } else { q(-b) - q(-a) }
+}
+
+/// Mean and standard deviation of `N(m, s²)` truncated to `[lo, hi]` (lo ≤ hi).
+pub fn truncated_normal(m: f64, s: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let (a, b) = ((lo - m) / s, (hi - m) / s);
+    let z = mass(a, b);
+    if z.is_nan() || z <= 1e-12 || (b - a) < 1e-6 {
+        // Numerically a sliver (or no overlap with the prior's body): the interval itself.
+        let (l, h) = (lo.max(m - 40.0 * s), hi.min(m + 40.0 * s));
+        let (l, h) = if l <= h {
+            (l, h)
+        } else if lo > m {
+            (lo, lo)
+        } else {
+            (hi, hi)
+        };
+        return (0.5 * (l + h), (h - l) / 12f64.sqrt());
     }
-    let cdf = 0.5 * libm::erfc(-z / std::f64::consts::SQRT_2);
-    phi(z) / cdf
+    let (pa, pb) = (
+        if a.is_finite() { phi(a) } else { 0.0 },
+        if b.is_finite() { phi(b) } else { 0.0 },
+    );
+    let (apa, bpb) = (
+        if a.is_finite() { a * pa } else { 0.0 },
+        if b.is_finite() { b * pb } else { 0.0 },
+    );
+    let d = (pa - pb) / z;
+    let var = (1.0 + (apa - bpb) / z - d * d).max(0.0);
+    ((m + s * d).clamp(lo, hi), s * var.sqrt())
 }
 
 impl BaselineEstimator {
@@ -129,8 +178,8 @@ impl BaselineEstimator {
         cfg.validate()?;
         let grid = *prior.grid();
         let n = grid.n_cells();
-        let mean = prior.channel(0)[..n].to_vec();
-        if let Some((k, v)) = mean
+        let prior_theta = prior.channel(0)[..n].to_vec();
+        if let Some((k, v)) = prior_theta
             .iter()
             .enumerate()
             .find(|(_, v)| !(cfg.theta_min..=cfg.theta_max).contains(*v))
@@ -140,13 +189,22 @@ impl BaselineEstimator {
                 cfg.theta_min, cfg.theta_max
             )));
         }
+        let kappa_s = cfg.confidence * cfg.prior_sigma;
+        let published = prior_theta
+            .iter()
+            .map(|t| (t - kappa_s).clamp(cfg.theta_min, cfg.theta_max))
+            .collect();
         Ok(BaselineEstimator {
-            var: vec![cfg.prior_sigma * cfg.prior_sigma; n],
+            lo: vec![cfg.theta_min; n],
+            hi: vec![cfg.theta_max; n],
+            mean: prior_theta.clone(),
+            sigma: vec![cfg.prior_sigma; n],
+            prior: prior_theta,
+            published,
             evidence: vec![0; n],
             cfg,
             grid,
             track_name: prior.track_name().to_string(),
-            mean,
             visit: None,
             raised: 0,
             lowered: 0,
@@ -164,28 +222,33 @@ impl BaselineEstimator {
     }
 
     /// Posterior standard deviations σ per cell.
-    pub fn sigma(&self) -> Vec<f64> {
-        self.var.iter().map(|v| v.sqrt()).collect()
+    pub fn sigma(&self) -> &[f64] {
+        &self.sigma
     }
 
-    /// Evidence visits per cell.
+    /// The interval `[lo, hi]` the evidence leaves open per cell.
+    pub fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.lo, &self.hi)
+    }
+
+    /// Evidence per cell (visits, and slides in the neighbourhood).
     pub fn evidence(&self) -> &[u32] {
         &self.evidence
     }
 
-    /// Evidence visits that raised (in grip) and lowered (slides) a cell.
+    /// Evidence visits in grip and with a slide.
     pub fn updates(&self) -> (u64, u64) {
         (self.raised, self.lowered)
     }
 
-    /// The published θ of cell `k`: `μ − κσ`, clipped.
+    /// The published θ of cell `k` (see the [module docs](self)).
     pub fn published(&self, k: usize) -> f64 {
-        (self.mean[k] - self.cfg.confidence * self.var[k].sqrt())
-            .clamp(self.cfg.theta_min, self.cfg.theta_max)
+        self.published[k]
     }
 
     /// Takes one visit to cell `k` with peak base utilisation `peak`, `slid` when the car slid
-    /// during it (the bounds of the module docs). Visits that are no evidence change nothing.
+    /// during it (see the [module docs](self)); a slide bounds the 3 × 3 cells around `k`.
+    /// Visits that are no evidence change nothing.
     /// Errors: a cell out of range or a non-finite utilisation.
     pub fn update_cell(&mut self, k: usize, peak: f64, slid: bool) -> Result<()> {
         if k >= self.mean.len() {
@@ -199,28 +262,65 @@ impl BaselineEstimator {
                 "estimator: utilisation {peak} must be finite and ≥ 0"
             )));
         }
-        if !slid && peak < self.cfg.evidence_min * self.published(k) {
+        if !slid && peak < self.cfg.evidence_min * self.published[k] {
             return Ok(());
         }
-        let p0 = self.cfg.prior_sigma * self.cfg.prior_sigma;
-        let p = (self.var[k] / self.cfg.forgetting).min(p0);
-        let mu = self.mean[k];
-        let v = p + self.cfg.noise * self.cfg.noise;
-        let c = v.sqrt();
-        let sign = if slid { -1.0 } else { 1.0 };
-        let z = sign * (mu - peak) / c;
-        let l = mills(z);
-        let new_mu = mu + sign * p / c * l;
-        let shrink = (1.0 - p / v * l * (l + z)).clamp(1e-6, 1.0);
-        self.mean[k] = new_mu.clamp(self.cfg.theta_min, self.cfg.theta_max);
-        self.var[k] = p * shrink;
-        self.evidence[k] += 1;
         if slid {
             self.lowered += 1;
+            // A slide is evidence for its neighbourhood too (grip varies smoothly): the cells
+            // around it, along s (wrapping) and across, take the same upper bound.
+            let (sd, nl) = (self.grid.s_dim, self.grid.n_lat());
+            let (i, j) = (k / nl, k % nl);
+            for di in [sd - 1, 0, 1] {
+                for dj in [-1i64, 0, 1] {
+                    let jj = j as i64 + dj;
+                    if !(0..nl as i64).contains(&jj) {
+                        continue;
+                    }
+                    self.bound((i + di) % sd * nl + jj as usize, peak, true);
+                }
+            }
         } else {
             self.raised += 1;
+            self.bound(k, peak, false);
         }
         Ok(())
+    }
+
+    /// One bound on cell `k` (see [`update_cell`](Self::update_cell)).
+    fn bound(&mut self, k: usize, peak: f64, slid: bool) {
+        let c = &self.cfg;
+        let (tmin, tmax) = (c.theta_min, c.theta_max);
+        let lf = c.forgetting;
+        let mut lo = tmin + lf * (self.lo[k] - tmin);
+        let mut hi = tmax - lf * (tmax - self.hi[k]);
+        if slid {
+            hi = hi.min((peak + c.noise).clamp(tmin, tmax));
+            // A slide below a level once held: the road changed; the newer bound wins.
+            lo = lo.min(hi);
+        } else {
+            lo = lo.max((peak - c.noise).clamp(tmin, tmax));
+            hi = hi.max(lo);
+        }
+        let (mu, sd) = truncated_normal(self.prior[k], c.prior_sigma, lo, hi);
+        let ucb = mu + c.confidence * sd;
+        let before = self.published[k];
+        let next = if slid {
+            before.min(peak).min(ucb)
+        } else {
+            // Grow towards (1 + probe) × the grip the car has shown here, within the
+            // posterior's confidence bound and below any slide; a visit in grip never lowers.
+            ((1.0 + c.probe) * (lo + c.noise))
+                .min(ucb)
+                .min(hi)
+                .max(before)
+        };
+        self.lo[k] = lo;
+        self.hi[k] = hi;
+        self.mean[k] = mu;
+        self.sigma[k] = sd;
+        self.published[k] = next.clamp(tmin, tmax);
+        self.evidence[k] += 1;
     }
 
     /// Commits the visit in progress (if any).
@@ -233,8 +333,7 @@ impl BaselineEstimator {
 
     /// The published map now (without committing the visit in progress).
     pub fn map(&self) -> Result<GripMap> {
-        let theta = (0..self.mean.len()).map(|k| self.published(k)).collect();
-        let mut m = GripMap::from_array(self.grid, vec!["theta".into()], theta)?;
+        let mut m = GripMap::from_array(self.grid, vec!["theta".into()], self.published.clone())?;
         m.set_track_name(&self.track_name);
         Ok(m)
     }
@@ -283,8 +382,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn mills_ratio_matches_known_values() {
-        assert!((mills(0.0) - 0.797_884_56).abs() < 1e-6);
-        assert!((mills(-40.0) - 40.0).abs() < 1e-9);
+    fn truncated_normal_moments() {
+        // Untruncated: the prior itself.
+        let (m, s) = truncated_normal(0.8, 0.1, -10.0, 10.0);
+        assert!((m - 0.8).abs() < 1e-12 && (s - 0.1).abs() < 1e-9, "{m} {s}");
+        // Half-normal above the mean: m + σ√(2/π), σ√(1 − 2/π).
+        let (m, s) = truncated_normal(0.8, 0.1, 0.8, 10.0);
+        assert!((m - (0.8 + 0.1 * (2.0 / std::f64::consts::PI).sqrt())).abs() < 1e-9);
+        assert!((s - 0.1 * (1.0 - 2.0 / std::f64::consts::PI).sqrt()).abs() < 1e-9);
+        // Far in the tail: just above the bound, never outside the interval.
+        let (m, s) = truncated_normal(0.5, 0.1, 1.4, 1.5);
+        assert!((1.4..=1.5).contains(&m) && s < 0.04, "{m} {s}");
+        // A sliver: its midpoint.
+        let (m, _) = truncated_normal(0.8, 0.1, 0.9, 0.9);
+        assert!((m - 0.9).abs() < 1e-12);
     }
 }

@@ -194,7 +194,11 @@ impl GripLearner for FixedBelief {
 /// per step (flags are 0/1); `theta_true` is the target.
 pub const COLUMNS: [(&str, &str, &str); 28] = [
     ("t", "s", "world time"),
-    ("episode", "-", "rollout index (a spin or a reset starts a new one)"),
+    (
+        "episode",
+        "-",
+        "rollout index (a spin or a reset starts a new one)",
+    ),
     ("car", "-", "car index in the world"),
     ("lap", "-", "laps completed in the session"),
     ("s", "m", "arc length along the reference line"),
@@ -206,21 +210,57 @@ pub const COLUMNS: [(&str, &str, &str); 28] = [
     ("beta", "rad", "body side-slip angle (0 for the point mass)"),
     ("yaw_rate", "rad/s", "yaw rate about the road normal"),
     ("ax", "m/s^2", "kinematic acceleration along the velocity"),
-    ("ay", "m/s^2", "kinematic acceleration normal to the velocity"),
-    ("ax_tilde", "m/s^2", "apparent (tyre) acceleration along the velocity"),
-    ("ay_tilde", "m/s^2", "apparent (tyre) acceleration normal to the velocity"),
+    (
+        "ay",
+        "m/s^2",
+        "kinematic acceleration normal to the velocity",
+    ),
+    (
+        "ax_tilde",
+        "m/s^2",
+        "apparent (tyre) acceleration along the velocity",
+    ),
+    (
+        "ay_tilde",
+        "m/s^2",
+        "apparent (tyre) acceleration normal to the velocity",
+    ),
     ("g_tilde", "m/s^2", "apparent normal acceleration"),
     ("steer", "rad", "steering command (single track)"),
     ("throttle", "-", "throttle command in [0, 1] (single track)"),
     ("brake", "-", "brake command in [0, 1] (single track)"),
-    ("cmd_ax", "m/s^2", "commanded acceleration along the velocity (point mass)"),
-    ("cmd_ay", "m/s^2", "commanded acceleration normal to the velocity (point mass)"),
-    ("alpha_f", "rad", "front axle kinematic slip angle (single track)"),
-    ("alpha_r", "rad", "rear axle kinematic slip angle (single track)"),
-    ("util_base", "-", "achieved apparent acceleration / g-g-g-v limit at theta = 1"),
+    (
+        "cmd_ax",
+        "m/s^2",
+        "commanded acceleration along the velocity (point mass)",
+    ),
+    (
+        "cmd_ay",
+        "m/s^2",
+        "commanded acceleration normal to the velocity (point mass)",
+    ),
+    (
+        "alpha_f",
+        "rad",
+        "front axle kinematic slip angle (single track)",
+    ),
+    (
+        "alpha_r",
+        "rad",
+        "rear axle kinematic slip angle (single track)",
+    ),
+    (
+        "util_base",
+        "-",
+        "achieved apparent acceleration / g-g-g-v limit at theta = 1",
+    ),
     ("theta_belief", "-", "theta under the car in its belief map"),
     ("sliding", "-", "1 while the car slides"),
-    ("theta_true", "-", "TARGET: ground-truth theta under the car"),
+    (
+        "theta_true",
+        "-",
+        "TARGET: ground-truth theta under the car",
+    ),
 ];
 
 /// Version of the dataset schema ([`COLUMNS`]); bumped when a column changes.

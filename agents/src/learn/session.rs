@@ -161,10 +161,7 @@ impl Prepared {
     pub fn learner(&self, run: &str) -> Result<Box<dyn GripLearner>> {
         let sc = self.scenario();
         let def = sc.learning.as_ref().ok_or_else(|| {
-            Error::invalid(format!(
-                "scenario {:?} has no [learning] section",
-                sc.name
-            ))
+            Error::invalid(format!("scenario {:?} has no [learning] section", sc.name))
         })?;
         let belief = self.belief_of(run, None)?;
         Ok(if def.learn.iter().any(|r| r == run) {
@@ -239,8 +236,8 @@ impl Prepared {
         let attempt_limit = (self.track().length() / 5.0).max(120.0);
         let mut attempt_start = 0.0;
         let apply = |world: &mut griprace_env_core::world::World,
-                         agents: &mut [Option<crate::agent::PlannerAgent>],
-                         map: &Arc<GripMap>|
+                     agents: &mut [Option<crate::agent::PlannerAgent>],
+                     map: &Arc<GripMap>|
          -> Result<u64> {
             let v = world.set_belief(ego, Some(map.clone()))?;
             let line = self

@@ -12,12 +12,14 @@ shape, broadcast together) give float64 numpy arrays of the broadcast shape.
 """
 
 from ._core import (
+    FEATURE_SCHEMA_VERSION,
     GripMap,
     Track,
     ScenarioCore,
     bench_planner,
     builtin_scenarios,
     builtin_tracks,
+    feature_columns,
     generate_gg,
     load_gg,
     optimize_raceline,
@@ -41,17 +43,22 @@ from ._register import register_envs
 from .env import GripRaceEnv
 from .multi import GripRaceParallelEnv, parallel_env
 from .vector import GripRaceVecEnv
+from . import dataset, learning
 
 register_envs()
 
 __all__ = [
+    "FEATURE_SCHEMA_VERSION",
     "GripMap",
     "ScenarioCore",
     "Track",
     "bench_planner",
     "builtin_scenarios",
     "builtin_tracks",
+    "dataset",
+    "feature_columns",
     "generate_gg",
+    "learning",
     "load_gg",
     "optimize_raceline",
     "render_png",

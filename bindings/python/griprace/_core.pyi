@@ -562,3 +562,49 @@ class ScenarioCore:
     def run_json(self, run: str, progress: Callable[[float], object] | None = None) -> str:
         """Runs ``run`` and returns its result (metrics and per-car logs) as JSON;
         ``progress(t)`` gets the simulated time about once per simulated second."""
+    def with_config(self, config_json: str) -> ScenarioCore:
+        """The same scenario (paths, selected variant) with its configuration replaced by
+        ``config_json`` (JSON in the shape of :attr:`config_json`, e.g. another seed or fewer
+        laps), validated and prepared again. Bad configurations raise ``ValueError``."""
+    @property
+    def learning(self) -> dict[str, Any] | None:
+        """The ``[learning]`` section (laps, max_spins, learn, estimator; defaults filled in),
+        or ``None``."""
+    def learn(
+        self,
+        run: str,
+        estimator: Any | None = None,
+        record_features: bool = False,
+        progress: Callable[[float], object] | None = None,
+    ) -> dict[str, Any]:
+        """The learning session of run ``run`` with the ``[learning]`` options (the GIL is
+        released while it runs; ``progress(t)`` gets the simulated time).
+
+        ``estimator=None``: the scenario's learner for the run (the baseline estimator for the
+        runs in ``learning.learn``, the run's belief fixed otherwise). Else an object with
+        ``update(batch) -> theta`` and optionally ``reset(prior, grid)``: ``reset`` is called
+        once before driving with the run's belief θ (s_dim, 2·n_dim) and the grid dict; the
+        θ it returns is the first map (``None``: that belief); ``update`` after every line crossing and every spin with
+        ``batch``: a dict name → float64 array of the steps since the last call (every column
+        of :func:`feature_columns` but the target ``theta_true``); it must return θ of shape
+        (s_dim, 2·n_dim), finite and in (0, 3] (else ``ValueError``). Exceptions raised by
+        the estimator propagate.
+
+        Returns ``{"result": dict (run, learner, laps: [{lap, time_s, spun, spin_at, slides,
+        peak_true_utilisation, error: {rmse_visited, rmse_all, bias_visited, visited_cells},
+        belief_version}], spins, completed_laps, best_lap_s, last_lap_s, initial_error,
+        final_error, sim_time), "maps": float64 (k, s_dim, 2·n_dim) (every published map),
+        "map_laps": int64 (k,) (the attempt each was published after), "visited": bool
+        (s_dim, 2·n_dim), "truth": float64 (s_dim, 2·n_dim) (the ground truth at the cell
+        centres), "grid": {s_max, s_dim, n_dim, w_max, ds, dn}, "features": dict name →
+        float64 array (every column, the target included) or None}``. Errors: no
+        ``[learning]`` section or an unknown run (``ValueError``), an estimator without
+        ``update`` (``TypeError``)."""
+
+
+def feature_columns() -> list[tuple[str, str, str]]:
+    """The grip-learning dataset's per-step columns: (name, unit, meaning), in order; the
+    last, ``theta_true``, is the target (the ground truth, never a learner's input)."""
+
+FEATURE_SCHEMA_VERSION: int
+"""Version of the dataset schema (:func:`feature_columns`)."""

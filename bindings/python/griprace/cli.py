@@ -1,5 +1,5 @@
 """The ``griprace`` command line: ``demo``, ``scenario``, ``map``, ``tracks``, ``gg``,
-``raceline``, ``bench``.
+``raceline``, ``bench``, ``learn``, ``dataset``.
 
 Exit codes: 0 success, 1 a scenario check failed (``scenario run --check``), 2 bad input
 (unknown names, malformed files, missing files).
@@ -462,6 +462,76 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _learn_lines(run: dict) -> list[str]:
+    """The lap table and summary of one run of a learning evaluation."""
+    def num(v: object, fmt: str) -> str:
+        return "-" if v is None else format(v, fmt)
+
+    lines = [f"run {run['run']!r} (learner {run['learner']})",
+             f"  {'lap':>4} {'time_s':>9} {'spun':>5} {'slides':>6} {'rmse_visited':>13} {'rmse_all':>9}"]
+    for lap in run["laps"]:
+        lines.append(f"  {lap['lap']:>4} {num(lap['time_s'], '9.3f')} {'yes' if lap['spun'] else 'no':>5} "
+                     f"{lap['slides']:>6} {num(lap['rmse_visited'], '13.4f')} {num(lap['rmse_all'], '9.4f')}")
+    sm = run["summary"]
+    lines.append(f"  completed {sm['completed_laps']}/{sm['attempts']} laps, best {num(sm['best_lap_s'], '.3f')} s, "
+                 f"last {num(sm['last_lap_s'], '.3f')} s, spins {sm['spins']}, RMSE visited "
+                 f"{num(sm['initial_rmse_visited'], '.4f')} -> {num(sm['final_rmse_visited'], '.4f')}, "
+                 f"all {num(sm['final_rmse_all'], '.4f')}")
+    return lines
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    import json
+
+    from .learning import GripModel, ModelEstimator, evaluate, to_json
+    from .scenario import Scenario
+
+    sc = Scenario.load(args.scenario, data_dir=args.data, variant=args.variant)
+    if sc.core.learning is None:
+        raise ValueError(f"scenario {sc.name!r} has no [learning] section (try grip-learning)")
+    est = ModelEstimator(GripModel.load(args.model), prior_offset=args.prior_offset) if args.model else None
+    overrides = {} if args.laps is None else {"laps": args.laps}
+    label = sc.name if sc.variant is None else f"{sc.name} ({sc.variant})"
+    with _Progress(label) as bar:
+        ev = evaluate(sc.core, estimator=est, runs=args.runs, seed=args.seed,
+                      progress=lambda n, k, total: bar.run(f"learning run {n!r}", k, total),
+                      sim_progress=bar.sim, **overrides)
+    print(f"{label}: {sc.description}")
+    for r in ev["runs"]:
+        for line in _learn_lines(r):
+            print(line)
+    if args.out:
+        from .plots import DPI, _file_stem, plot_learning
+
+        os.makedirs(args.out, exist_ok=True)
+        stem = _file_stem(sc.name if sc.variant is None else f"{sc.name}.{sc.variant}")
+        path = os.path.join(args.out, f"{stem}.learning.json")
+        with open(path, "w") as f:
+            json.dump(to_json(ev), f)
+        png = os.path.join(args.out, f"{stem}_learning.png")
+        plot_learning(ev).savefig(png, dpi=DPI)
+        for p in (path, png):
+            print(f"wrote {p}", file=sys.stderr)
+    return 0
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from .dataset import collect, save, scenario_core
+
+    core = scenario_core(args.scenario, args.variant, args.data)
+    overrides = {} if args.laps is None else {"laps": args.laps}
+    meta: dict = {}
+    label = core.name if core.variant is None else f"{core.name} ({core.variant})"
+    with _Progress(label) as bar:
+        bar.run(f"datasets of {len(args.runs or core.runs)} run(s) x {len(args.seeds)} seed(s)")
+        data = collect(core, runs=args.runs, seeds=args.seeds, workers=args.workers, meta=meta, **overrides)
+    path = save(args.out, data, meta)
+    print(f"{label}: {meta['rows']} rows x {len(data)} columns (runs {','.join(meta['runs'])}, "
+          f"seeds {' '.join(map(str, meta['seeds']))})")
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="griprace", description="GripRace command line")
     p.add_argument("--version", action="version", version=f"griprace {__version__}")
@@ -534,6 +604,32 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--per-round", type=int, default=10, help="cycles per variant and round (default 10)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
+    ln = sub.add_parser("learn", help="online GripMap learning sessions: lap tables, map error, a convergence plot")
+    ln.add_argument("--scenario", default="grip-learning",
+                    help="shipped scenario name or file with a [learning] section (default grip-learning)")
+    ln.add_argument("--variant", default=None, help="one of the scenario's variants")
+    ln.add_argument("--runs", nargs="+", default=None, help="runs to do (default: all)")
+    ln.add_argument("--model", default=None,
+                    help="a GripModel (.npz, griprace.learning) to learn with in place of the built-in estimator")
+    ln.add_argument("--prior-offset", type=float, default=0.0,
+                    help="with --model: cells without evidence plan on prior - OFFSET (default 0)")
+    ln.add_argument("--laps", type=int, default=None, help="lap attempts per session (default: the scenario's)")
+    ln.add_argument("--seed", type=int, default=0,
+                    help="dataset seed: another random-field ground truth (default 0: the file's)")
+    ln.add_argument("--out", default=None, help="directory for NAME.learning.json and NAME_learning.png")
+    ln.add_argument("--data", default=None, help="data directory (default $GRIPRACE_DATA or ../shared/data)")
+    ln.set_defaults(func=cmd_learn)
+    ds = sub.add_parser("dataset", help="per-step features of learning sessions with the true theta (.npz)")
+    ds.add_argument("--scenario", default="grip-learning", help="shipped scenario name or file (default grip-learning)")
+    ds.add_argument("--variant", default=None, help="one of the scenario's variants")
+    ds.add_argument("--runs", nargs="+", default=None, help="runs to roll out (default: all)")
+    ds.add_argument("--seeds", nargs="+", type=int, default=[0],
+                    help="dataset seeds: k sets the world seed and the random-field truth seed to the file's + k (default 0)")
+    ds.add_argument("--laps", type=int, default=None, help="lap attempts per session (default: the scenario's)")
+    ds.add_argument("--workers", type=int, default=1, help="sessions in parallel (default 1; same data)")
+    ds.add_argument("--out", required=True, help=".npz file to write")
+    ds.add_argument("--data", default=None, help="data directory (default $GRIPRACE_DATA or ../shared/data)")
+    ds.set_defaults(func=cmd_dataset)
     return p
 
 

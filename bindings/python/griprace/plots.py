@@ -43,6 +43,7 @@ __all__ = [
     "FIGSIZE",
     "break_wraps",
     "plot_gripmap",
+    "plot_learning",
     "plot_speed",
     "plot_trajectories",
     "plot_utilisation",
@@ -469,3 +470,84 @@ def scenario_figures(
         fig.savefig(path, dpi=DPI)
         paths.append(path)
     return paths
+
+
+# ---------------------------------------------------------------------------------------------
+# online learning
+
+
+def plot_learning(evaluation: Mapping[str, Any], run: str | None = None) -> Figure:
+    """The convergence of online grip learning (the output of
+    :func:`griprace.learning.evaluate`) as one figure: on top the RMSE of the map each lap
+    attempt was driven on against the ground truth, over the cells visited so far (solid) and
+    over all cells (dashed), per run, spins marked ×; below, over s × n, the ground truth, the
+    first published map and the last one of ``run`` (default: the first run of
+    ``learning.learn``, else the first run), on one colour scale.
+
+    Returns the figure (:data:`DPI`, Agg canvas). Raises ValueError for a malformed evaluation
+    or an unknown ``run``.
+    """
+    if not isinstance(evaluation, Mapping) or "runs" not in evaluation or "sessions" not in evaluation:
+        raise ValueError("plot_learning: expected the output of griprace.learning.evaluate "
+                         "(with 'runs' and 'sessions')")
+    runs = list(evaluation["runs"])
+    sessions = evaluation["sessions"]
+    if not runs:
+        raise ValueError("plot_learning: the evaluation has no runs")
+    names = [r["run"] for r in runs]
+    if run is None:
+        learn = [n for n in (evaluation.get("learning") or {}).get("learn", []) if n in names]
+        run = learn[0] if learn else names[0]
+    if run not in sessions:
+        raise ValueError(f"plot_learning: no session of run {run!r} (runs: {names})")
+    fig = Figure(figsize=(FIGSIZE[0] * 1.4, FIGSIZE[1] * 1.8), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(2, 3, height_ratios=(1.0, 1.0))
+    ax = fig.add_subplot(grid[0, :])
+    for k, r in enumerate(runs):
+        laps = r["laps"]
+        if not laps:
+            continue
+        x = np.array([lap["lap"] for lap in laps], dtype=np.float64)
+        vis = np.array([np.nan if lap["rmse_visited"] is None else lap["rmse_visited"] for lap in laps], dtype=np.float64)
+        alls = np.array([lap["rmse_all"] for lap in laps], dtype=np.float64)
+        colour = f"C{k}"
+        ax.plot(x, vis, "-o", color=colour, ms=3, label=f"{r['run']} ({r['learner']}): visited cells")
+        ax.plot(x, alls, "--", color=colour, lw=1.0, label=f"{r['run']}: all cells")
+        spun = np.array([bool(lap["spun"]) for lap in laps])
+        if spun.any():
+            ax.plot(x[spun], vis[spun], "x", color="k", ms=7)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("lap attempt")
+    ax.set_ylabel("RMSE of θ vs ground truth")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize="x-small", ncol=2)
+    scen = evaluation.get("scenario") or "learning"
+    ax.set_title(f"{scen}: map error per lap attempt (× spin)")
+    s = sessions[run]
+    maps = np.asarray(s["maps"], dtype=np.float64)
+    truth = np.asarray(s["truth"], dtype=np.float64)
+    if maps.ndim != 3 or maps.shape[1:] != truth.shape:
+        raise ValueError(f"plot_learning: maps of shape {maps.shape} do not match the truth {truth.shape}")
+    g = s["grid"]
+    extent = (0.0, float(g["s_max"]), -float(g["w_max"]), float(g["w_max"]))
+    vmin = float(min(truth.min(), maps[0].min(), maps[-1].min()))
+    vmax = float(max(truth.max(), maps[0].max(), maps[-1].max()))
+    if not vmin < vmax:
+        vmin, vmax = vmin - 0.05, vmax + 0.05
+    laps_of = np.asarray(s["map_laps"])
+    panels = (("ground truth", truth), ("first map (before driving)", maps[0]),
+              (f"last map (after attempt {int(laps_of[-1])})", maps[-1]))
+    image: Any = None
+    for col, (title, th) in enumerate(panels):
+        a = fig.add_subplot(grid[1, col])
+        image = a.imshow(th.T, origin="lower", extent=extent, aspect="auto", interpolation="nearest",
+                         cmap=_THETA_CMAP, vmin=vmin, vmax=vmax)
+        a.set_title(f"{run}: {title}", fontsize="small")
+        a.set_xlabel("s [m]")
+        if col == 0:
+            a.set_ylabel("n [m] (left +)")
+    fig.colorbar(image, ax=fig.axes[1:], label="θ", shrink=0.9)
+    return fig
