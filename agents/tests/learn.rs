@@ -178,9 +178,9 @@ proptest! {
         est.observe(&at(quiet, 7.5, low * 0.7, false)).unwrap();
         let end = est.publish().unwrap();
         let ev = est.evidence();
-        for k in 0..g.n_cells() {
+        for (k, &e) in ev.iter().enumerate() {
             let (b, a) = (start.theta()[k], end.theta()[k]);
-            if ev[k] == 0 {
+            if e == 0 {
                 prop_assert_eq!(a, b, "cell {} changed without evidence", k);
             }
             prop_assert!(a <= EstimatorConfig::default().theta_max && a >= EstimatorConfig::default().theta_min);
