@@ -366,3 +366,33 @@ def test_plot_learning(tiny: ScenarioCore, tmp_path: Path):
         plot_learning(ev, run="nope")
     with pytest.raises(ValueError):
         plot_learning({"runs": []})
+
+
+def test_env_belief_can_change_while_it_runs():
+    """``GripRaceEnv.set_belief``: the planner and the observation's belief θ use the new map
+    from the next step on, versions count the swaps, the map stays across resets, and a map of
+    another track is a ValueError that changes nothing."""
+    from griprace import GripMap, Track
+    from griprace.env import GripRaceEnv
+
+    env = GripRaceEnv(n_cars=1, track="lvms_oval")
+    obs, _ = env.reset(seed=0)
+    k = env.obs_names.index("ego.theta_belief")
+    assert env.belief_version() == 0
+    track = Track.builtin("lvms_oval")
+    half = GripMap.uniform(track, 100, 8, theta=0.5)
+    assert env.set_belief(half) == 1
+    obs, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert obs[k] == pytest.approx(0.5) and info["theta_belief"] == pytest.approx(0.5)
+    assert env.belief() is not None and env.belief().s_dim == 100
+    env.reset(seed=1)
+    obs, _, _, _, _ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert obs[k] == pytest.approx(0.5)
+    other = GripMap.uniform(Track.builtin("road_course"), 50, 4, theta=0.9)
+    with pytest.raises(ValueError, match="s_max"):
+        env.set_belief(other)
+    with pytest.raises(ValueError, match="car 3"):
+        env.set_belief(half, car=3)
+    assert env.belief_version() == 1
+    assert env.set_belief(None) == 2 and env.belief() is None
+    env.close()

@@ -1,6 +1,8 @@
 //! Runs a scenario from Rust and prints each run's metrics (no logs) as one JSON line:
 //! `cargo run --release -p griprace-agents --example scenario -- NAME_OR_FILE [--variant V]
-//! [RUN ...]`. A learning scenario (`[learning]`) prints each run's session instead.
+//! [--truth-seed N] [RUN ...]` (`--truth-seed`: the random-field ground truth's seed, another
+//! road with the same statistics). A learning scenario (`[learning]`) prints each run's session
+//! instead.
 //! `data:` tracks are read from `$GRIPRACE_DATA` (default `../shared/data`).
 
 use std::path::{Path, PathBuf};
@@ -14,8 +16,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(_) => return Err("--variant needs a name".into()),
         None => None,
     };
+    // Another road with the same statistics: the random-field ground truth's seed.
+    let truth_seed = match args.iter().position(|a| a == "--truth-seed") {
+        Some(k) if k + 1 < args.len() => Some(
+            args.drain(k..k + 2)
+                .nth(1)
+                .unwrap_or_default()
+                .parse::<u64>()?,
+        ),
+        Some(_) => return Err("--truth-seed needs a number".into()),
+        None => None,
+    };
     let Some(spec) = args.first() else {
-        return Err("usage: scenario NAME_OR_FILE [--variant V] [RUN ...]".into());
+        return Err("usage: scenario NAME_OR_FILE [--variant V] [--truth-seed N] [RUN ...]".into());
     };
     let data = std::env::var_os("GRIPRACE_DATA")
         .map(PathBuf::from)
@@ -26,10 +39,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         (scenario::builtin(spec)?, None)
     };
-    let sc = match &variant {
+    let mut sc = match &variant {
         Some(v) => sc.variant(v)?,
         None => sc,
     };
+    if let Some(seed) = truth_seed {
+        sc.truth.seed = Some(seed);
+    }
     let runs: Vec<String> = if args.len() > 1 {
         args[1..].to_vec()
     } else {

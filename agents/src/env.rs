@@ -753,6 +753,15 @@ impl RaceEnv {
         &self.world
     }
 
+    /// Replaces car `car`'s belief map while the env runs (e.g. an online grip estimate): its
+    /// planner (and the observations' belief θ) use it from the next step on; it stays across
+    /// resets. `None`: the car believes the truth. Returns the belief's new version
+    /// ([`World::belief_version`]). Errors (nothing changes): no such car, a map for a track of
+    /// another length.
+    pub fn set_belief(&mut self, car: usize, belief: Option<Arc<GripMap>>) -> Result<u64> {
+        self.world.set_belief(car, belief)
+    }
+
     /// The planner agent of car `i`, if it has one.
     pub fn agent(&self, i: usize) -> Option<&PlannerAgent> {
         self.agents.get(i).and_then(|a| a.as_ref())

@@ -115,6 +115,9 @@ fn default_period() -> f64 {
 fn default_model() -> String {
     "single_track".into()
 }
+fn default_line_margin() -> f64 {
+    LINE_MARGIN
+}
 fn default_log_every() -> usize {
     5
 }
@@ -265,6 +268,10 @@ pub struct CarDef {
     /// reference; 0.1: plan within 90 % of them).
     #[serde(default)]
     pub gg_margin: f64,
+    /// Relative margin of the g-g-g-v limits of its racing line's speed profile (0.1) — a
+    /// constant-offset line's, or the offline raceline's when a learning session re-profiles it.
+    #[serde(default = "default_line_margin")]
+    pub line_margin: f64,
     /// Its belief when a run does not name one (default `"truth"`).
     #[serde(default)]
     pub belief: Option<BeliefDef>,
@@ -652,6 +659,12 @@ impl Scenario {
                     c.gg_margin
                 )));
             }
+            if !(c.line_margin.is_finite() && (0.0..=0.5).contains(&c.line_margin)) {
+                return Err(Error::invalid(format!(
+                    "{what}.line_margin = {} must lie in [0, 0.5]",
+                    c.line_margin
+                )));
+            }
             c.planner
                 .validate()
                 .map_err(|e| Error::invalid(format!("{what}.planner: {e}")))?;
@@ -808,6 +821,9 @@ impl Paths {
 /// Node spacing of the speed profiles of constant-offset racing lines [m].
 pub(crate) const LINE_DS: f64 = 2.0;
 
+/// The default relative g-g-g-v margin of the racing lines' speed profiles.
+pub const LINE_MARGIN: f64 = 0.1;
+
 /// The world and the agents of one run, built by [`Prepared::setup`].
 pub(crate) struct Setup {
     pub(crate) world: World,
@@ -885,7 +901,7 @@ impl Prepared {
             None => av21_tables()?,
         };
         let gg = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
-        let gg_line = GgLookup::new(&tables, 0.1, Edge::Clamp)?;
+        let gg_line = GgLookup::new(&tables, LINE_MARGIN, Edge::Clamp)?;
         Ok(Prepared {
             scenario,
             track,
@@ -930,7 +946,7 @@ impl Prepared {
     }
 
     /// The index of the measured car (`metrics.ego`, default the first).
-    fn ego(&self) -> usize {
+    pub fn ego(&self) -> usize {
         let sc = &self.scenario;
         match &sc.metrics.ego {
             Some(name) => sc.cars.iter().position(|c| &c.name == name).unwrap_or(0),
@@ -1142,9 +1158,16 @@ impl Prepared {
             v_max: Some(c.planner.v_max),
             ..RacelineOptions::default()
         };
+        let own;
+        let gg = if c.line_margin == LINE_MARGIN {
+            &self.gg_line
+        } else {
+            own = GgLookup::new(&self.tables, c.line_margin, Edge::Clamp)?;
+            &own
+        };
         let line = speed_profile(
             &self.track,
-            &self.gg_line,
+            gg,
             belief,
             &VehicleParams::av21(),
             n_line,

@@ -16,6 +16,7 @@ use griprace_env_core::render::world::{FrameOptions, PathOverlay, WorldRenderer}
 use griprace_env_core::world::{Event, EventKind};
 
 use crate::errors::{PyResultExt, guard, value_error};
+use crate::gripmap::PyGripMap;
 
 /// The options from JSON; errors name the key path (e.g. `reward.spin`).
 fn parse_config(json: &str) -> PyResult<EnvConfig> {
@@ -408,6 +409,39 @@ impl PyRaceEnv {
     /// The info of car `car` after the last step.
     fn info<'py>(&self, py: Python<'py>, car: usize) -> PyResult<Bound<'py, PyDict>> {
         info_dict(py, &self.env, car)
+    }
+
+    /// Replaces car `car`'s belief map (`None`: it believes the truth); returns its version.
+    #[pyo3(signature = (car, belief))]
+    fn set_belief(&mut self, car: usize, belief: Option<PyRef<'_, PyGripMap>>) -> PyResult<u64> {
+        let b = belief.map(|m| m.inner.clone());
+        guard("RaceEnvCore.set_belief", || self.env.set_belief(car, b))?.py()
+    }
+
+    /// Car `car`'s belief map (`None`: it believes the truth).
+    fn belief(&self, car: usize) -> PyResult<Option<PyGripMap>> {
+        let w = self.env.world();
+        if car >= w.n_cars() {
+            return Err(value_error(format!(
+                "car {car} does not exist (the env has {} cars)",
+                w.n_cars()
+            )));
+        }
+        Ok(w.belief(car).map(|m| PyGripMap {
+            inner: std::sync::Arc::new(m.clone()),
+        }))
+    }
+
+    /// The version of car `car`'s belief map (bumped by every `set_belief`).
+    fn belief_version(&self, car: usize) -> PyResult<u64> {
+        let w = self.env.world();
+        if car >= w.n_cars() {
+            return Err(value_error(format!(
+                "car {car} does not exist (the env has {} cars)",
+                w.n_cars()
+            )));
+        }
+        Ok(w.belief_version(car))
     }
 
     /// A top-down frame (height × width × 3, uint8).

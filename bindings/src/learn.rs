@@ -65,16 +65,6 @@ fn cells<'py>(py: Python<'py>, g: &Grid, v: Vec<f64>) -> PyResult<Bound<'py, PyA
     Ok(arrays::array(py, &[g.s_dim, g.n_lat()], v)?.into_any())
 }
 
-/// The index of the measured car (`metrics.ego`, default the first), as the session takes it.
-fn ego_index(p: &Prepared) -> usize {
-    let sc = p.scenario();
-    sc.metrics
-        .ego
-        .as_ref()
-        .and_then(|name| sc.cars.iter().position(|c| &c.name == name))
-        .unwrap_or(0)
-}
-
 /// A learner backed by a Python object with `update(batch) -> θ` (and optionally
 /// `reset(prior, grid)`): samples are buffered in Rust and handed over at each publish.
 struct PyLearner {
@@ -309,7 +299,7 @@ pub fn learn<'py>(
                 )));
             }
             let prior = (*p.belief_of(run, None).py()?).clone();
-            Some(PyLearner::new(py, obj, prior, ego_index(p)))
+            Some(PyLearner::new(py, obj, prior, p.ego()))
         }
     };
     let cfg = SessionConfig::from_def(&def, record_features);

@@ -6,8 +6,8 @@
 //! limits at θ = 1 (the base utilisation `u`, see [`Sample::util_base`]), is a lower bound on the
 //! cell's θ when the car stayed in grip (the road delivered `u`: `lo ← max(lo, u − r)`), and an
 //! upper bound when it slid (the road could not deliver more: `hi ← min(hi, u + r)`, for the
-//! cell and its eight neighbours: grip varies smoothly, and a slide is costly), r being the
-//! measurement noise. The posterior is then the prior truncated to `[lo, hi]`, whose mean
+//! cell and its eight neighbours unless they showed more grip themselves: grip varies smoothly,
+//! and a slide is costly), r being the measurement noise. The posterior is then the prior truncated to `[lo, hi]`, whose mean
 //! μ and standard deviation σ are closed-form (the truncated normal's moments): exact for
 //! bounded observations, and — unlike a Gaussian filter fed the same bound again and again —
 //! not overconfident. Visits far below the limit carry no information about it and are
@@ -22,8 +22,9 @@
 //! grip it has shown), never above the posterior's upper confidence bound `μ + κσ` nor above
 //! a slide's bound; a slide drops it to at most the utilisation the slide began at. So where the
 //! car holds its line near the believed limit the planner may ask a little more next time, and a
-//! slide, when it comes, overshoots the road by a few per cent: the iterative refinement of a
-//! GripMap over test laps, automated.
+//! slide, when it comes, overshoots the road by a few per cent. After a slide the cells of the
+//! approach (`slide_reach` before it) fall back to the grip they have shown: the car will brake
+//! there for the lowered cells. The iterative refinement of a GripMap over test laps, automated.
 
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gripmap::{Grid, GripMap};
@@ -39,7 +40,7 @@ pub struct EstimatorConfig {
     /// Measurement noise r of one visit's peak utilisation as a bound on θ (default 0.01).
     pub noise: f64,
     /// Forgetting factor λ_f of the bounds per evidence visit, in (0, 1] (1: never forget;
-    /// default 0.98).
+    /// default 0.995).
     pub forgetting: f64,
     /// A visit in grip is evidence when its peak base utilisation reaches this fraction of the
     /// cell's published θ (default 0.8).
@@ -53,6 +54,10 @@ pub struct EstimatorConfig {
     /// map cannot grow; the car then asks for at most about `0.9 (1 + probe)` × the grip it has
     /// shown, so a slide overshoots the road by a few per cent.
     pub probe: f64,
+    /// How far before a slide the cells' probing step is withdrawn [m] (default 30): the car
+    /// now brakes there for the lowered cells, in cells whose θ it has shown only in other
+    /// manoeuvres.
+    pub slide_reach: f64,
     /// Lower clip of θ (default 0.3).
     pub theta_min: f64,
     /// Upper clip of θ (default 1.5).
@@ -64,10 +69,11 @@ impl Default for EstimatorConfig {
         EstimatorConfig {
             prior_sigma: 0.1,
             noise: 0.01,
-            forgetting: 0.98,
+            forgetting: 0.995,
             evidence_min: 0.8,
             confidence: 1.0,
             probe: 0.15,
+            slide_reach: 30.0,
             theta_min: 0.3,
             theta_max: 1.5,
         }
@@ -94,6 +100,7 @@ impl EstimatorConfig {
         check("evidence_min", self.evidence_min, 0.0, 1.0, false)?;
         check("confidence", self.confidence, 0.0, 5.0, false)?;
         check("probe", self.probe, 0.0, 1.0, false)?;
+        check("slide_reach", self.slide_reach, 0.0, 500.0, false)?;
         check("theta_min", self.theta_min, 0.0, 1.0, true)?;
         check("theta_max", self.theta_max, 1.0, 3.0, false)?;
         Ok(())
@@ -247,7 +254,8 @@ impl BaselineEstimator {
     }
 
     /// Takes one visit to cell `k` with peak base utilisation `peak`, `slid` when the car slid
-    /// during it (see the [module docs](self)); a slide bounds the 3 × 3 cells around `k`.
+    /// during it (see the [module docs](self)); a slide bounds the 3 × 3 cells around `k` and
+    /// withdraws the probing step of the cells `slide_reach` before them.
     /// Visits that are no evidence change nothing.
     /// Errors: a cell out of range or a non-finite utilisation.
     pub fn update_cell(&mut self, k: usize, peak: f64, slid: bool) -> Result<()> {
@@ -267,17 +275,33 @@ impl BaselineEstimator {
         }
         if slid {
             self.lowered += 1;
+            self.bound(k, peak, true);
             // A slide is evidence for its neighbourhood too (grip varies smoothly): the cells
-            // around it, along s (wrapping) and across, take the same upper bound.
+            // around it, along s (wrapping) and across, take the same upper bound unless their
+            // own visits showed more grip.
             let (sd, nl) = (self.grid.s_dim, self.grid.n_lat());
             let (i, j) = (k / nl, k % nl);
-            for di in [sd - 1, 0, 1] {
-                for dj in [-1i64, 0, 1] {
-                    let jj = j as i64 + dj;
-                    if !(0..nl as i64).contains(&jj) {
-                        continue;
+            let reach = (self.cfg.slide_reach / self.grid.ds()).ceil() as usize;
+            for dj in [-1i64, 0, 1] {
+                let jj = j as i64 + dj;
+                if !(0..nl as i64).contains(&jj) {
+                    continue;
+                }
+                let jj = jj as usize;
+                for di in [sd - 1, 0, 1] {
+                    let kk = (i + di) % sd * nl + jj;
+                    if kk != k && self.lo[kk] <= peak + self.cfg.noise {
+                        self.bound(kk, peak, true);
                     }
-                    self.bound((i + di) % sd * nl + jj as usize, peak, true);
+                }
+                // The approach: the car will brake there for the lowered cells, so their map
+                // falls back to the grip they have shown (their probing step is withdrawn).
+                for back in 2..=reach.max(1).min(sd - 1) {
+                    let kk = (i + sd - back) % sd * nl + jj;
+                    if self.lo[kk] > self.cfg.theta_min {
+                        let shown = (self.lo[kk] + self.cfg.noise).min(self.cfg.theta_max);
+                        self.published[kk] = self.published[kk].min(shown);
+                    }
                 }
             }
         } else {

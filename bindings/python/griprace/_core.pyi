@@ -448,6 +448,14 @@ class RaceEnvCore:
         (the last step's events: dicts with ``kind``, ``time``, ``s``, ``n`` and kind-specific
         keys) and ``reward_terms`` (``progress``, ``grip_overuse``, ``off_track``, ``contact``,
         ``spin``: the last step's weighted, signed reward parts)."""
+    def set_belief(self, car: int, belief: GripMap | None) -> int:
+        """Replaces car ``car``'s belief map while the env runs (``None``: it believes the truth;
+        it stays across resets); returns its version. ``ValueError``: no such car, a map of
+        another track's length (nothing changes)."""
+    def belief(self, car: int) -> GripMap | None:
+        """Car ``car``'s belief map (``None``: it believes the truth)."""
+    def belief_version(self, car: int) -> int:
+        """How often car ``car``'s belief map was replaced (0 at construction)."""
     def render(self, width: int = 600, height: int = 450) -> npt.NDArray[np.uint8]:
         """A ``(height, width, 3)`` uint8 top-down frame: track, GripMap overlay, cars, planned
         paths, HUD."""

@@ -175,7 +175,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
-from ._core import RaceEnvCore
+from ._core import GripMap, RaceEnvCore
 
 ObsArray = npt.NDArray[np.float32]
 ActArray = npt.NDArray[np.float32]
@@ -382,6 +382,22 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
         if self._window is not None:
             self._window.show(self.core.render(*self._size))
         return out
+
+    def set_belief(self, belief: GripMap | None, car: int = 0) -> int:
+        """Replaces the belief GripMap of car ``car`` (default: the controlled car) while the env
+        runs, e.g. with an online grip estimate: its planner and the observations' belief θ use
+        it from the next step on, and it stays across resets. ``None``: the car believes the
+        truth. Returns the belief's version (bumped by every call). A map of another track's
+        length, or no such car, raises ``ValueError`` and changes nothing."""
+        return int(self.core.set_belief(car, belief))
+
+    def belief(self, car: int = 0) -> GripMap | None:
+        """The belief GripMap of car ``car`` (``None``: it believes the truth)."""
+        return self.core.belief(car)
+
+    def belief_version(self, car: int = 0) -> int:
+        """How often car ``car``'s belief map was replaced (0 at construction)."""
+        return int(self.core.belief_version(car))
 
     def render(self) -> Frame | None:
         """The current frame for ``"rgb_array"`` (``(render_height, render_width, 3)`` uint8);
