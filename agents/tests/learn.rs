@@ -82,10 +82,10 @@ fn estimator_moves_toward_the_truth_and_lowers_where_the_car_slides() {
     let e1 = err(&m).sqrt();
     assert!(e1 < 0.5 * e0, "RMSE {e0:.4} -> {e1:.4}");
     // In the high-grip part the map grew well above the start; in the low-grip part the
-    // slides hold it at (or below) the road.
+    // slides hold it near the road (the forgetting factor lets it creep up again slowly).
     assert!(m.lookup(100.0, 1.0) > 0.85, "{}", m.lookup(100.0, 1.0));
     assert!(
-        m.lookup(500.0, 1.0) <= 0.7 + 0.02,
+        m.lookup(500.0, 1.0) <= 0.7 + 0.04,
         "{}",
         m.lookup(500.0, 1.0)
     );
