@@ -31,6 +31,18 @@ fn world(cars: Vec<CarSpec>) -> World {
     .unwrap()
 }
 
+/// Straight ahead for the two-car worlds: the point mass at `ax`, the single track at `throttle`.
+fn straight(ax: f64, throttle: f64) -> [Command; 2] {
+    [
+        Command::Accel { ax, ay: 0.0 },
+        Command::Actuator {
+            steer: 0.0,
+            throttle,
+            brake: 0.0,
+        },
+    ]
+}
+
 fn states(w: &World) -> Vec<CarState> {
     (0..w.n_cars()).map(|i| w.car(i).state()).collect()
 }
@@ -38,14 +50,7 @@ fn states(w: &World) -> Vec<CarState> {
 #[test]
 fn mixed_models_step_together() {
     let mut w = world(vec![CarSpec::point_mass(), CarSpec::single_track()]);
-    let cmds = [
-        Command::Accel { ax: 2.0, ay: 0.0 },
-        Command::Actuator {
-            steer: 0.0,
-            throttle: 0.5,
-            brake: 0.0,
-        },
-    ];
+    let cmds = straight(2.0, 0.5);
     for _ in 0..200 {
         w.step(&cmds).unwrap();
     }
@@ -65,14 +70,7 @@ fn mixed_models_step_together() {
 #[test]
 fn bad_commands_change_nothing() {
     let mut w = world(vec![CarSpec::point_mass(), CarSpec::single_track()]);
-    let ok = [
-        Command::Accel { ax: 1.0, ay: 0.0 },
-        Command::Actuator {
-            steer: 0.0,
-            throttle: 0.3,
-            brake: 0.0,
-        },
-    ];
+    let ok = straight(1.0, 0.3);
     for _ in 0..50 {
         w.step(&ok).unwrap();
     }
@@ -129,14 +127,7 @@ fn overasking_grip_reports_slide_then_spin() {
 fn belief_can_change_while_the_world_runs() {
     let mut w = world(vec![CarSpec::point_mass(), CarSpec::single_track()]);
     assert_eq!(w.belief_version(0), 0);
-    let cmds = [
-        Command::Accel { ax: 1.0, ay: 0.0 },
-        Command::Actuator {
-            steer: 0.0,
-            throttle: 0.3,
-            brake: 0.0,
-        },
-    ];
+    let cmds = straight(1.0, 0.3);
     for _ in 0..20 {
         w.step(&cmds).unwrap();
     }
