@@ -196,6 +196,7 @@ proptest! {
 fn feature_log_round_trips_a_sample() {
     let mut log = FeatureLog::new();
     assert!(log.is_empty());
+    // Every field distinct: a column out of order cannot round-trip.
     let x = Sample {
         t: 1.5,
         lap: 2,
@@ -204,12 +205,25 @@ fn feature_log_round_trips_a_sample() {
         cell_i: 3,
         cell_j: 4,
         speed: 50.0,
+        chi: 0.03,
+        beta: -0.04,
+        yaw_rate: 0.25,
+        ax: 1.1,
+        ay: 12.0,
+        ax_tilde: 1.2,
+        ay_tilde: 12.5,
+        g_tilde: 9.7,
+        steer: 0.01,
+        throttle: 0.6,
+        brake: 0.05,
+        cmd_ax: 0.7,
+        cmd_ay: 11.0,
+        alpha_f: 0.015,
+        alpha_r: 0.02,
         util_base: 0.7,
         theta_belief: 0.8,
         sliding: true,
-        steer: 0.01,
-        alpha_r: 0.02,
-        ..Sample::default()
+        spun: false,
     };
     log.push(&x, 1, 0, 0.9);
     assert_eq!(log.len(), 1);

@@ -42,3 +42,37 @@ pub fn guard<T>(what: &str, f: impl FnOnce() -> T) -> PyResult<T> {
 pub fn value_error(msg: impl Into<String>) -> PyErr {
     PyValueError::new_err(msg.into())
 }
+
+/// A Python progress callback `progress(t)` called from Rust code running without the GIL:
+/// each call re-acquires it; the first exception stops further calls and is kept for
+/// [`Progress::finish`] to raise once the Rust side is done.
+pub struct Progress {
+    cb: Option<Py<PyAny>>,
+    failed: Option<PyErr>,
+}
+
+impl Progress {
+    /// Wraps `cb` (none: calls do nothing).
+    pub fn new(cb: Option<Py<PyAny>>) -> Progress {
+        Progress { cb, failed: None }
+    }
+
+    /// Calls the callback with `t` (unless an earlier call raised).
+    pub fn call(&mut self, t: f64) {
+        if let (Some(cb), None) = (&self.cb, &self.failed) {
+            Python::attach(|py| {
+                if let Err(e) = cb.call1(py, (t,)) {
+                    self.failed = Some(e);
+                }
+            });
+        }
+    }
+
+    /// The callback's exception, if it raised.
+    pub fn finish(self) -> PyResult<()> {
+        match self.failed {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}

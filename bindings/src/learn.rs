@@ -20,7 +20,7 @@ use griprace_env_core::error::{Error, Result as CoreResult};
 use griprace_env_core::gripmap::{Grid, GripMap};
 
 use crate::arrays;
-use crate::errors::{PyResultExt, guard, value_error};
+use crate::errors::{Progress, PyResultExt, guard, value_error};
 
 /// The dataset's target column (the ground truth θ under the car).
 pub const TARGET: &str = "theta_true";
@@ -303,22 +303,14 @@ pub fn learn<'py>(
         }
     };
     let cfg = SessionConfig::from_def(&def, record_features);
-    let mut cb_failed: Option<PyErr> = None;
+    let mut prog = Progress::new(progress);
     let pp = p.clone();
     let r = py.detach(|| {
         guard("ScenarioCore.learn", || {
-            let mut prog = |t: f64| {
-                if let (Some(cb), None) = (&progress, &cb_failed) {
-                    Python::attach(|py| {
-                        if let Err(e) = cb.call1(py, (t,)) {
-                            cb_failed = Some(e);
-                        }
-                    });
-                }
-            };
+            let mut call = |t: f64| prog.call(t);
             match learner.as_mut() {
-                None => pp.learn_run(run, record_features, &mut prog),
-                Some(l) => pp.learn(run, l, &cfg, &mut prog),
+                None => pp.learn_run(run, record_features, &mut call),
+                Some(l) => pp.learn(run, l, &cfg, &mut call),
             }
         })
     })?;
@@ -326,8 +318,6 @@ pub fn learn<'py>(
         return Err(e);
     }
     let r = r.py()?;
-    if let Some(e) = cb_failed {
-        return Err(e);
-    }
+    prog.finish()?;
     result_dict(py, p, r)
 }

@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
-use crate::errors::{PyResultExt, guard, value_error};
+use crate::errors::{Progress, PyResultExt, guard, value_error};
 use crate::gripmap::PyGripMap;
 use crate::learn;
 use crate::track::PyTrack;
@@ -215,25 +215,11 @@ impl PyScenario {
     fn run_json(&self, py: Python<'_>, run: &str, progress: Option<Py<PyAny>>) -> PyResult<String> {
         let p = self.inner.clone();
         let run = run.to_string();
-        let mut failed: Option<PyErr> = None;
+        let mut prog = Progress::new(progress);
         let r = py
-            .detach(|| {
-                guard("ScenarioCore.run", || {
-                    p.run(&run, &mut |t| {
-                        if let (Some(cb), None) = (&progress, &failed) {
-                            Python::attach(|py| {
-                                if let Err(e) = cb.call1(py, (t,)) {
-                                    failed = Some(e);
-                                }
-                            });
-                        }
-                    })
-                })
-            })?
+            .detach(|| guard("ScenarioCore.run", || p.run(&run, &mut |t| prog.call(t))))?
             .py()?;
-        if let Some(e) = failed {
-            return Err(e);
-        }
+        prog.finish()?;
         serde_json::to_string(&r).map_err(|e| value_error(e.to_string()))
     }
 }

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
-use griprace_env_core::gripmap::{Grid, GripMap};
+use griprace_env_core::gripmap::Grid;
 use griprace_env_core::world::{Command, EventKind};
 
 use super::{
@@ -235,20 +235,6 @@ impl Prepared {
         // A lap slower than this is a stuck car: the session fails rather than loops.
         let attempt_limit = (self.track().length() / 5.0).max(120.0);
         let mut attempt_start = 0.0;
-        let apply = |world: &mut griprace_env_core::world::World,
-                     agents: &mut [Option<crate::agent::PlannerAgent>],
-                     map: &Arc<GripMap>|
-         -> Result<u64> {
-            let v = world.set_belief(ego, Some(map.clone()))?;
-            let line = self
-                .profile_line(car_def, Some(map), &ego_line.0, ego_line.1)
-                .map_err(|e| Error::invalid(format!("racing line on the learned map: {e}")))?;
-            if let Some(a) = agents[ego].as_mut() {
-                a.planner_mut().set_racing_line(line)?;
-            }
-            Ok(v)
-        };
-        let mut version = world.belief_version(ego);
         while laps.len() < cfg.laps && spins < cfg.max_spins {
             step_agents(
                 &mut world,
@@ -295,20 +281,24 @@ impl Prepared {
                     slides,
                     peak_true_utilisation: peak_u,
                     error: map_error(&current, self.truth(), &visited)?,
-                    belief_version: version,
+                    belief_version: world.belief_version(ego),
                 });
             }
             if sig.spun {
                 spins += 1;
+                learner.end_visit()?;
             } else {
                 lap_count += 1;
             }
             slides = 0;
             peak_u = 0.0;
-            if sig.spun {
-                learner.end_visit()?;
-            }
             let next = Arc::new(learner.publish()?);
+            if next.grid() != &grid {
+                return Err(Error::invalid(format!(
+                    "learner {:?} published a map of another grid than its first",
+                    learner.name()
+                )));
+            }
             maps.push(next.channel(0)[..grid.n_cells()].to_vec());
             map_laps.push(laps.len());
             if sig.spun {
@@ -321,13 +311,14 @@ impl Prepared {
                 out_lap = false;
                 attempt_start = world.time();
             }
-            if next.grid() != &grid {
-                return Err(Error::invalid(format!(
-                    "learner {:?} published a map of another grid than its first",
-                    learner.name()
-                )));
+            // The world plans on the new map; the racing line gets its speed profile on it.
+            world.set_belief(ego, Some(next.clone()))?;
+            let line = self
+                .profile_line(car_def, Some(&next), &ego_line.0, ego_line.1)
+                .map_err(|e| Error::invalid(format!("racing line on the learned map: {e}")))?;
+            if let Some(a) = agents[ego].as_mut() {
+                a.planner_mut().set_racing_line(line)?;
             }
-            version = apply(&mut world, &mut agents, &next)?;
             current = next;
         }
         elapsed += world.time();
