@@ -27,7 +27,7 @@ test: $(PY)
 	$(PY) -m mypy.stubtest griprace._core --mypy-config-file bindings/python/stubtest.ini \
 		--allowlist bindings/python/stubtest-allowlist.txt
 	cargo test --workspace
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q --durations=15 tests
 
 ## Formatting and clippy on every crate and target, ruff (lint and format) and mypy on the
 ## Python side. The two halves run side by side (the Python half is mostly pip downloads and one
@@ -39,6 +39,7 @@ lint:
 
 lint-rust:
 	cargo fmt --all --check
+	$(PYTHON) scripts/check_feature_pins.py
 	cargo clippy --workspace --all-targets -- -D warnings
 
 PY_SOURCES := bindings/python tests scripts _griprace_autoreg.py
