@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip --disable-pip-version-check
 
-.PHONY: demo test lint lint-rust lint-python venv clean
+.PHONY: demo test install-dev lint lint-rust lint-python venv clean
 
 ## The project's virtual environment (created once).
 $(PY):
@@ -19,19 +19,29 @@ demo: $(PY)
 	$(VENV)/bin/griprace demo --out out
 
 ## Editable install with the test extras (a dev-profile extension: it shares the compiled
-## dependencies with `cargo test`; `make demo` builds the release one), Rust tests, then pytest.
-## Between them, stubtest (mypy, in the test extra) checks the hand-written stubs _core.pyi
-## against the compiled module (bindings/python/stubtest-allowlist.txt: the accepted differences).
-test: $(PY)
-	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[test,human]'
+## dependencies with `cargo test`; `make demo` builds the release one); stubtest (mypy, in the
+## test extra) checks the hand-written stubs _core.pyi against the compiled module
+## (bindings/python/stubtest-allowlist.txt: the accepted differences); then the Rust tests and
+## pytest side by side (each mostly on one core; the Rust output follows pytest's).
+test: install-dev
 	$(PY) -m mypy.stubtest griprace._core --mypy-config-file bindings/python/stubtest.ini \
 		--allowlist bindings/python/stubtest-allowlist.txt
-	cargo test --workspace
-	$(PY) -m pytest -q --durations=15 tests
+	cargo test --workspace --no-run
+	@mkdir -p $(VENV)/logs
+	@cargo test --workspace > $(VENV)/logs/cargo-test.log 2>&1 & rust=$$!; \
+	$(PY) -m pytest -q --durations=15 tests; py=$$?; \
+	wait $$rust; rc=$$?; echo "== cargo test --workspace (exit $$rc)"; \
+	cat $(VENV)/logs/cargo-test.log; [ $$py -eq 0 ] && [ $$rc -eq 0 ]
+
+## The editable install with the test extras (what `make test` runs on; a no-op when current).
+install-dev: $(PY)
+	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[test,human]'
 
 ## Formatting and clippy on every crate and target, ruff (lint and format) and mypy on the
 ## Python side. The two halves run side by side (the Python half is mostly pip downloads and one
-## mypy process); not with `make -j`, whose jobserver would hold cargo to fewer jobs.
+## mypy process); not with `make -j`, whose jobserver would hold cargo to fewer jobs. Clippy has
+## a target directory of its own: its metadata-only builds share nothing with `make test`'s, and
+## so the two can run at the same time (as .ci/run does) without waiting for cargo's lock.
 lint:
 	$(MAKE) --no-print-directory lint-python & py=$$!; \
 	$(MAKE) --no-print-directory lint-rust; rust=$$?; \
@@ -40,7 +50,7 @@ lint:
 lint-rust:
 	cargo fmt --all --check
 	$(PYTHON) scripts/check_feature_pins.py
-	cargo clippy --workspace --all-targets -- -D warnings
+	cargo clippy --workspace --all-targets --target-dir target/clippy -- -D warnings
 
 PY_SOURCES := bindings/python tests scripts _griprace_autoreg.py
 

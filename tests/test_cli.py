@@ -125,3 +125,30 @@ def test_console_script_installed():
     r = subprocess.run([str(script), "tracks"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert "lvms_oval" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["map", "--s-dim", "-5"], "--s-dim: -5 is out of range [1, 1000000]"),
+        (["map", "--s-dim", "100000000"], "out of range"),
+        (["gg", "--n-alpha", "-1"], "--n-alpha: -1 is out of range"),
+        (["gg", "--threads", "-3"], "--threads: -3 is out of range"),
+        (["raceline", "--max-iter", "-1"], "--max-iter: -1 is out of range"),
+        (["bench", "planner", "--gg", ".", "--rounds", "-1"], "--rounds: -1 is out of range"),
+        (["bench", "planner", "--gg", ".", "--rounds", "1e9"], "expected a whole number"),
+        (["dataset", "--out", "x.npz", "--workers", "-5"], "--workers: -5 is out of range"),
+        (["dataset", "--out", "x.npz", "--seeds", "-1"], "--seeds: -1 is out of range"),
+    ],
+)
+def test_bad_counts_are_usage_errors_with_exit_2(args, needle, tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "griprace.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert needle in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not any(tmp_path.iterdir())  # nothing written

@@ -237,6 +237,26 @@ def test_dataset_round_trip(two_seeds, tmp_path: Path):
     assert {c["name"]: c["unit"] for c in schema["columns"]}["speed"] == "m/s"
 
 
+def test_an_interrupted_save_keeps_the_old_file(two_seeds, tmp_path: Path, monkeypatch, capsys):
+    data, meta = two_seeds
+    path = dataset.save(tmp_path / "d.npz", data, meta)
+    before = path.read_bytes()
+
+    def interrupted(f, **_cols):
+        f.write(b"PK half an archive")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savez_compressed", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        dataset.save(path, data, meta)
+    assert path.read_bytes() == before  # not truncated
+    assert [p.name for p in tmp_path.iterdir()] == ["d.npz"]  # no temporary file left
+    monkeypatch.undo()
+    # An output path that cannot be written is refused before the work starts.
+    assert cli.main(["dataset", "--out", str(tmp_path), "--runs", "x"]) == 2
+    assert "is a directory" in capsys.readouterr().err
+
+
 def test_dataset_bad_files(two_seeds, tmp_path: Path):
     data, _ = two_seeds
     with pytest.raises(FileNotFoundError):

@@ -193,7 +193,9 @@ def test_cli_raceline_from_a_scenario(tmp_path):
     out = tmp_path / "line.csv"
     args = [sys.executable, "-m", "griprace.cli", "raceline", "--scenario", "yas-lap"]
     proc = subprocess.run(
-        [*args, "--belief", "gripmap", "--out", str(out), "--json"], capture_output=True, text=True
+        [*args, "--belief", "gripmap", "--ds", "8", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
@@ -201,8 +203,10 @@ def test_cli_raceline_from_a_scenario(tmp_path):
     text = (
         Path(__file__).resolve().parents[1] / "tracks" / "scenarios" / "yas-lap.toml"
     ).read_text()
+    assert "ds = 4.0" in text  # a coarser OCP than the file's, on both sides (seconds, not tens)
     offline = Scenario.from_toml(
-        text.replace("flying_lap = true", "flying_lap = false"), "yas-lap (offline)"
+        text.replace("flying_lap = true", "flying_lap = false").replace("ds = 4.0", "ds = 8.0"),
+        "yas-lap (offline)",
     )
     scenario = offline.run(["gripmap"])["runs"][0]
     assert summary["lap_time_s"] == pytest.approx(scenario["offline_lap_time_s"], rel=1e-9)

@@ -46,8 +46,12 @@ def _needs_missing_data(e: Exception) -> bool:
 def test_each_shipped_scenario_and_variant_loads_and_runs_briefly(tmp_path):
     for name in builtin_scenarios():
         text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
+        # Briefly: 0.3 s simulated, a coarse raceline OCP, a two-round planner benchmark (the
+        # full ones are the Rust tests' and the golden figures').
+        short = {"duration =": "duration = 0.3", "ds =": "ds = 12.0"}
+        short |= {"rounds =": "rounds = 2", "per_round =": "per_round = 2"}
         text = "\n".join(
-            "duration = 0.3" if ln.startswith("duration =") else ln for ln in text.splitlines()
+            next((v for k, v in short.items() if ln.startswith(k)), ln) for ln in text.splitlines()
         )
         variants = list(tomllib.loads(text).get("variant", {}))
         # Every shipped scenario also runs on another track (built-in or real data).

@@ -3,16 +3,18 @@
 
 use griprace_env_core::Error;
 use griprace_env_core::error::ErrorKind;
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
 
 /// The `griprace.exceptions` classes, by kind (none when the package is not importable:
 /// `_core` used on its own; then the builtins are raised).
-static CLASSES: PyOnceLock<Option<[Py<PyType>; 6]>> = PyOnceLock::new();
+static CLASSES: PyOnceLock<Option<[Py<PyType>; 7]>> = PyOnceLock::new();
 
-fn classes(py: Python<'_>) -> Option<&[Py<PyType>; 6]> {
+fn classes(py: Python<'_>) -> Option<&[Py<PyType>; 7]> {
     CLASSES
         .get_or_init(py, || {
             let m = py.import("griprace.exceptions").ok()?;
@@ -30,19 +32,51 @@ fn classes(py: Python<'_>) -> Option<&[Py<PyType>; 6]> {
                 get("ConfigError")?,
                 get("SolverError")?,
                 get("InvalidInputError")?,
+                get("InternalError")?,
             ])
         })
         .as_ref()
 }
 
+/// Runs the long call `f` (a raceline solve, a scenario run, a session…) on a worker thread
+/// inside [`guard`], while this thread, without the GIL, runs Python's signal handlers every
+/// 20 ms: a Ctrl-C (a handler that raises) asks the call to stop
+/// ([`griprace_env_core::cancel::request`]); it does at its next check and returns
+/// `Error::Interrupted`, raised as `KeyboardInterrupt` by [`to_py`]. Python callbacks of `f`
+/// (drivers, estimators, progress) take the GIL on the worker as they would here.
+pub fn interruptible<T: Send>(
+    py: Python<'_>,
+    what: &str,
+    f: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    griprace_env_core::cancel::clear();
+    let out = std::thread::scope(|s| {
+        let worker = s.spawn(move || {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        });
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+            if py.check_signals().is_err() {
+                // The KeyboardInterrupt is raised again once the call has stopped.
+                griprace_env_core::cancel::request();
+            }
+        }
+        worker.join().expect("the worker's panics are caught")
+    });
+    out.map_err(|p| panic_error(what, p))
+}
+
 fn raise(kind: ErrorKind, msg: String) -> PyErr {
+    if kind == ErrorKind::Interrupted {
+        return PyKeyboardInterrupt::new_err(msg);
+    }
     let k = match kind {
         ErrorKind::NotFound => 0,
         ErrorKind::Io => 1,
         ErrorKind::Parse => 2,
         ErrorKind::Config => 3,
         ErrorKind::Solver => 4,
-        ErrorKind::Invalid => 5,
+        ErrorKind::Invalid | ErrorKind::Interrupted => 5,
     };
     Python::attach(|py| match classes(py) {
         Some(c) => PyErr::from_type(c[k].bind(py).clone(), (msg,)),
@@ -76,15 +110,26 @@ impl<T> PyResultExt<T> for griprace_env_core::Result<T> {
     }
 }
 
-/// Runs `f`, turning a Rust panic into a `RuntimeError` instead of letting it reach Python.
+/// Runs `f`, turning a Rust panic into a `griprace.InternalError` (a `RuntimeError`) instead of
+/// letting it reach Python as a `PanicException` (a `BaseException`).
 pub fn guard<T>(what: &str, f: impl FnOnce() -> T) -> PyResult<T> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|p| {
-        let detail = p
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| p.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown panic".to_string());
-        PyRuntimeError::new_err(format!("internal error in {what}: {detail}"))
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|p| panic_error(what, p))
+}
+
+/// A caught panic as a `griprace.InternalError`.
+fn panic_error(what: &str, p: Box<dyn std::any::Any + Send>) -> PyErr {
+    let detail = p
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string());
+    let msg = format!(
+        "internal error in {what}: {detail} (a bug in GripRace: please report it with the call \
+         that caused it)"
+    );
+    Python::attach(|py| match classes(py) {
+        Some(c) => PyErr::from_type(c[6].bind(py).clone(), (msg,)),
+        None => PyRuntimeError::new_err(msg),
     })
 }
 

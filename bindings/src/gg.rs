@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays;
-use crate::errors::{PyResultExt, guard, value_error};
+use crate::errors::{PyResultExt, guard, interruptible, value_error};
 
 /// The tables as a dict of numpy arrays (`v`, `g`, `alpha`, `rho` [V, g̃, α], `ax_max`,
 /// `ax_min`, `ay_max`, `p` [V, g̃]).
@@ -108,9 +108,8 @@ pub fn generate_gg<'py>(
         Some(dir) => Some(guard("generate_gg", || GgTables::load_dir(&dir))?.py()?),
         None => None,
     };
-    let (ours, tables, cmp) = py
-        .detach(|| {
-            guard("generate_gg", || -> griprace_env_core::Result<_> {
+    let (ours, tables, cmp) =
+        interruptible(py, "generate_gg", || -> griprace_env_core::Result<_> {
                 let ours = generate(&params, &opts)?;
                 let tables = ours.to_tables()?;
                 let cmp = match &reference {
@@ -130,8 +129,7 @@ pub fn generate_gg<'py>(
                     tables.save_npy_dir(dir)?;
                 }
                 Ok((ours, tables, cmp))
-            })
-        })?
+            })?
         .py()?;
     let d = tables_dict(py, &tables)?;
     d.set_item("failed", ours.failed)?;

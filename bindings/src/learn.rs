@@ -18,7 +18,7 @@ use griprace_env_core::error::{Error, Result as CoreResult};
 use griprace_env_core::gripmap::{Grid, GripMap};
 
 use crate::arrays;
-use crate::errors::{Progress, PyResultExt, guard, value_error};
+use crate::errors::{Progress, PyResultExt, interruptible, value_error};
 
 /// The dataset's target column (the ground truth θ under the car).
 pub const TARGET: &str = "theta_true";
@@ -303,14 +303,12 @@ pub fn learn<'py>(
     let cfg = SessionConfig::from_def(&def, record_features);
     let mut prog = Progress::new(progress);
     let pp = p.clone();
-    let r = py.detach(|| {
-        guard("ScenarioCore.learn", || {
-            let mut call = |t: f64| prog.call(t);
-            match learner.as_mut() {
-                None => pp.learn_run(run, record_features, &mut call),
-                Some(l) => pp.learn(run, l, &cfg, &mut call),
-            }
-        })
+    let r = interruptible(py, "ScenarioCore.learn", || {
+        let mut call = |t: f64| prog.call(t);
+        match learner.as_mut() {
+            None => pp.learn_run(run, record_features, &mut call),
+            Some(l) => pp.learn(run, l, &cfg, &mut call),
+        }
     })?;
     if let Some(e) = learner.as_mut().and_then(|l| l.failed.take()) {
         return Err(e);

@@ -20,6 +20,9 @@ mod track;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // NumPy's C API is looked up now, once: looked up later, right after a Ctrl-C, the
+    // import would fail and numpy's crate would panic.
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 1, false);
     m.add_class::<track::PyTrack>()?;
     m.add_class::<gripmap::PyGripMap>()?;
     m.add_class::<env::PyRaceEnv>()?;

@@ -9,7 +9,7 @@ use griprace_env_core::vehicle::VehicleParams;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{PyResultExt, guard};
+use crate::errors::{PyResultExt, interruptible};
 use crate::track::PyTrack;
 
 /// Times one cycle of the sampling planner (1200 candidates × 30 points, one opponent) on
@@ -31,9 +31,8 @@ pub fn bench_planner<'py>(
     per_round: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let tr = track.inner.clone();
-    let res = py
-        .detach(|| {
-            guard(
+    let res = interruptible(
+                py,
                 "bench_planner",
                 || -> griprace_env_core::Result<bench::PlannerBench> {
                     let tables = GgTables::load_dir(&gg)?;
@@ -56,8 +55,7 @@ pub fn bench_planner<'py>(
                     let lk = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
                     bench::run(&tr, &line, lk, PlannerConfig::default(), rounds, per_round)
                 },
-            )
-        })?
+            )?
         .py()?;
     let d = PyDict::new(py);
     d.set_item("cycle_ms_with_gripmap", res.cycle_ms_with_gripmap)?;

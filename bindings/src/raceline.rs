@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays;
-use crate::errors::{PyResultExt, guard, value_error};
+use crate::errors::{PyResultExt, guard, interruptible, value_error};
 use crate::gripmap::PyGripMap;
 use crate::track::PyTrack;
 
@@ -108,9 +108,8 @@ pub fn optimize_raceline<'py>(
             }
         }
     };
-    let line = py
-        .detach(|| {
-            guard(
+    let line = interruptible(
+                py,
                 "optimize_raceline",
                 || -> griprace_env_core::Result<Raceline> {
                     let line = match &path {
@@ -125,8 +124,7 @@ pub fn optimize_raceline<'py>(
                     }
                     Ok(line)
                 },
-            )
-        })?
+            )?
         .py()?;
     raceline_dict(py, &line)
 }

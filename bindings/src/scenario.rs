@@ -14,7 +14,7 @@ use griprace_agents::scenario::{
 };
 
 use crate::driver::{Failure, policy};
-use crate::errors::{Progress, PyResultExt, config_error, guard, value_error};
+use crate::errors::{Progress, PyResultExt, config_error, guard, interruptible, value_error};
 use crate::gripmap::PyGripMap;
 use crate::learn;
 use crate::track::PyTrack;
@@ -248,10 +248,8 @@ impl PyScenario {
                 )));
             }
         }
-        let r = py.detach(|| {
-            guard("ScenarioCore.run", || {
-                p.run_with(&run, cars, &mut [], &mut |t| prog.call(t))
-            })
+        let r = interruptible(py, "ScenarioCore.run", || {
+            p.run_with(&run, cars, &mut [], &mut |t| prog.call(t))
         })?;
         if let Some(e) = failure.take() {
             return Err(e);

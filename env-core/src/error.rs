@@ -74,6 +74,10 @@ pub enum Error {
     /// An invalid argument (wrong shape, out of range, NaN…).
     #[error("{0}")]
     Invalid(String),
+    /// The work was interrupted (a pending Ctrl-C, see [`crate::cancel`]); nothing was
+    /// written.
+    #[error("interrupted{}", if .0.is_empty() { String::new() } else { format!(": {}", .0) })]
+    Interrupted(String),
     /// Another error with what was being done when it happened.
     #[error("{context}: {source}")]
     Context {
@@ -99,6 +103,8 @@ pub enum ErrorKind {
     Solver,
     /// [`Error::Invalid`].
     Invalid,
+    /// [`Error::Interrupted`].
+    Interrupted,
 }
 
 fn fmt_config(key: &str, msg: &str) -> String {
@@ -200,6 +206,7 @@ impl Error {
             Error::Config { .. } => ErrorKind::Config,
             Error::Solver { .. } => ErrorKind::Solver,
             Error::Invalid(_) => ErrorKind::Invalid,
+            Error::Interrupted(_) => ErrorKind::Interrupted,
             Error::Context { source, .. } => source.kind(),
         }
     }
@@ -232,7 +239,111 @@ impl<T> ResultExt<T> for Result<T> {
     }
 }
 
-/// Reads a whole file to a string with errors that name the file.
+/// The largest input file any reader accepts (256 MiB): a larger one is refused before it is
+/// read, as is anything that is not a regular file (a FIFO, a device, a directory), which could
+/// block or never end.
+pub const MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// Reads a whole file to a string with errors that name the file; refuses what is not a regular
+/// file or exceeds [`MAX_INPUT_BYTES`]; drops a leading UTF-8 byte-order mark.
 pub fn read_to_string(path: &std::path::Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))
+    check_input(path)?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    // A UTF-8 byte-order mark (spreadsheet exports) is not part of the first field.
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
+}
+
+/// Reads a whole binary file with the checks of [`read_to_string`].
+pub fn read_bytes(path: &std::path::Path) -> Result<Vec<u8>> {
+    check_input(path)?;
+    std::fs::read(path).map_err(|e| Error::io(path.display(), e))
+}
+
+fn check_input(path: &std::path::Path) -> Result<()> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path.display(), e))?;
+    if !meta.is_file() {
+        return Err(Error::invalid(format!(
+            "{}: not a regular file (a directory, FIFO or device cannot be read as input)",
+            path.display()
+        )));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(Error::invalid(format!(
+            "{}: {} bytes, more than the {} MiB an input file may have",
+            path.display(),
+            meta.len(),
+            MAX_INPUT_BYTES >> 20
+        )));
+    }
+    Ok(())
+}
+
+/// Writes a file atomically: `write` fills a temporary file in the same directory, which is
+/// flushed to disk and then renamed over `path`. A failure (of `write` too) or an interruption
+/// leaves `path` as it was, never truncated or half-written.
+pub fn write_atomic(
+    path: &std::path::Path,
+    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<()> {
+    use std::io::Write as _;
+    let io = |e| Error::io(path.display(), e);
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".griprace-").suffix(".tmp");
+    #[cfg(unix)]
+    {
+        // The file that replaces `path` is read by others as a plain written file would be.
+        use std::os::unix::fs::PermissionsExt as _;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = builder.tempfile_in(dir).map_err(io)?;
+    {
+        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+        write(&mut w).map_err(io)?;
+        w.flush().map_err(io)?;
+    }
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
+/// [`write_atomic`] of a byte string.
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    write_atomic(path, |w| w.write_all(bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_atomic_write_leaves_the_old_file_and_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("map.json");
+        write_file(&path, b"old contents").unwrap();
+        let e = write_atomic(&path, |w| {
+            w.write_all(b"half of the new")?;
+            Err(std::io::Error::other("interrupted"))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("map.json"), "{e}");
+        assert_eq!(std::fs::read(&path).unwrap(), b"old contents");
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(left.len(), 1, "a temporary file was left behind");
+        write_file(&path, b"new").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new");
+    }
+
+    #[test]
+    fn inputs_must_be_regular_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = read_to_string(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+    }
 }

@@ -7,6 +7,7 @@
 //! translate.
 #![warn(missing_docs)]
 
+pub mod cancel;
 pub mod error;
 pub mod gg;
 pub mod gripmap;

@@ -445,7 +445,8 @@ impl RaceLoop {
         Ok(flow)
     }
 
-    /// Steps until an observer stops the loop or `max_steps` steps were taken.
+    /// Steps until an observer stops the loop or `max_steps` steps were taken; an interrupt
+    /// ([`crate::cancel::check`], before each step) ends it with [`crate::Error::Interrupted`].
     pub fn run<D: Driver>(
         &mut self,
         world: &mut World,
@@ -456,6 +457,8 @@ impl RaceLoop {
         let mut steps = 0;
         while steps < max_steps {
             steps += 1;
+            // Between steps: a pending interrupt stops the run ([`crate::cancel`]).
+            crate::cancel::check("the race loop")?;
             if self.step(world, drivers, observers)? == Flow::Stop {
                 return Ok(RunEnd {
                     steps,

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gripmap::spec::MapSpec;
 use griprace_env_core::race_loop::ModelKind;
+use griprace_env_core::world::start::Jitter;
 
 use super::action::ActionMode;
 use crate::planner::PlannerConfig;
@@ -115,6 +116,11 @@ pub struct EnvConfig {
     pub start: StartKind,
     /// Speed of a rolling start [m/s] (40).
     pub start_speed: f64,
+    /// Start perturbation drawn from the reset's seed, half-ranges: along s [m], across [m]
+    /// and of the start speed [m/s] (2.5, 0.5, 2): each reset seed starts the cars elsewhere,
+    /// and vector sub-environments (seeds `seed + k`) start differently. Zeros: the plain
+    /// grid or rolling start.
+    pub start_jitter: [f64; 3],
     /// Planning period of the planner agents [s] (0.1).
     pub opponent_period: f64,
     /// Options of the planner agents' sampling planner (the reference's values).
@@ -157,6 +163,7 @@ impl Default for EnvConfig {
             max_laps: 2,
             start: StartKind::Rolling,
             start_speed: 40.0,
+            start_jitter: [2.5, 0.5, 2.0],
             opponent_period: 0.1,
             opponent_planner: PlannerConfig::default(),
             reward: RewardWeights::default(),
@@ -199,6 +206,12 @@ fn check_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
 }
 
 impl EnvConfig {
+    /// The world's start perturbation ([`EnvConfig::start_jitter`]).
+    pub fn jitter(&self) -> Jitter {
+        let [s, n, speed] = self.start_jitter;
+        Jitter { s, n, speed }
+    }
+
     /// Checks the options that need no track; the message names the key and its range.
     pub fn validate(&self) -> Result<()> {
         self.check().map_err(Error::into_config)
@@ -241,6 +254,7 @@ impl EnvConfig {
             )));
         }
         check_range("start_speed", self.start_speed, 0.0, 120.0)?;
+        self.jitter().validate()?;
         check_range("opponent_period", self.opponent_period, self.dt, 10.0)?;
         self.opponent_planner.validate()?;
         let w = &self.reward;

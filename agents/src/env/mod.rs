@@ -185,6 +185,7 @@ impl RaceEnv {
             dt: cfg.dt,
             seed: cfg.seed,
             start,
+            start_jitter: cfg.jitter(),
             ..WorldConfig::default()
         };
         let cars = (0..cfg.n_cars)

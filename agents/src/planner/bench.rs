@@ -4,7 +4,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use griprace_env_core::error::Result;
+use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::GgLookup;
 use griprace_env_core::gripmap::{Grid, GripMap, Plateau, RefLine};
 use griprace_env_core::track::Track;
@@ -73,8 +73,12 @@ pub fn run(
     )
 }
 
+/// The largest `rounds` and `per_round` of a planner benchmark.
+pub const MAX_ROUNDS: usize = 100_000;
+
 /// Times `planner` from `ego` with `opponents`: `rounds` alternations of `per_round` cycles with
-/// the look-ups in `map` and with θ ≡ 1, medians.
+/// the look-ups in `map` and with θ ≡ 1, medians. Errors: `rounds` or `per_round` outside
+/// `[1, MAX_ROUNDS]`, a failed cycle, an interrupt (checked every round).
 #[allow(clippy::too_many_arguments)]
 pub fn time_cycles(
     p: &mut Planner,
@@ -86,9 +90,17 @@ pub fn time_cycles(
     candidates: usize,
     points: usize,
 ) -> Result<PlannerBench> {
-    let (rounds, per) = (rounds.max(1), per_round.max(1));
+    for (name, v) in [("rounds", rounds), ("per_round", per_round)] {
+        if !(1..=MAX_ROUNDS).contains(&v) {
+            return Err(Error::invalid(format!(
+                "planner benchmark: {name} = {v} must lie in [1, {MAX_ROUNDS}]"
+            )));
+        }
+    }
+    let per = per_round;
     let (mut with, mut without) = (Vec::with_capacity(rounds), Vec::with_capacity(rounds));
     for _ in 0..rounds {
+        griprace_env_core::cancel::check("the planner benchmark")?;
         for (grip, out) in [
             (GripSource::Map(map), &mut with),
             (GripSource::Uniform(1.0), &mut without),

@@ -75,7 +75,7 @@ impl Raceline {
 
     /// Writes [`Raceline::to_csv`] to `path`.
     pub fn save_csv(&self, path: &Path) -> Result<()> {
-        std::fs::write(path, self.to_csv()).map_err(|e| Error::io(path.display(), e))
+        griprace_env_core::error::write_file(path, self.to_csv().as_bytes())
     }
 
     /// Parses the reference layout (`path` names the text in errors, which give the line and the
@@ -233,7 +233,7 @@ impl Raceline {
 
     /// Reads a raceline CSV file (see [`Raceline::from_csv`]).
     pub fn load_csv(path: &Path) -> Result<Raceline> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+        let text = griprace_env_core::error::read_to_string(path)?;
         Raceline::from_csv(&text, &path.display().to_string())
     }
 

@@ -722,6 +722,17 @@ impl TNLP for Ocp {
         }
     }
 
+    /// After each iteration: a pending interrupt ([`griprace_env_core::cancel`]) stops the
+    /// solve (status `UserRequestedStop`, reported as [`Error::Interrupted`]).
+    fn intermediate_callback(
+        &mut self,
+        _stats: pounce_rs::IterStats,
+        _d: &IpoptData,
+        _q: &IpoptCq,
+    ) -> bool {
+        griprace_env_core::cancel::check("the raceline solve").is_ok()
+    }
+
     fn finalize_solution(&mut self, sol: Solution<'_>, _d: &IpoptData, _q: &IpoptCq) {
         self.result = Some((sol.x.to_vec(), sol.obj_value));
     }
@@ -942,6 +953,11 @@ pub fn optimize_with_report(
     let sstatus = match status {
         ApplicationReturnStatus::SolveSucceeded => SolveStatus::Optimal,
         ApplicationReturnStatus::SolvedToAcceptableLevel => SolveStatus::Acceptable,
+        ApplicationReturnStatus::UserRequestedStop => {
+            return Err(Error::Interrupted(format!(
+                "the raceline solve, after {iterations} iterations"
+            )));
+        }
         other => {
             return Err(Error::solver(
                 format!("{other:?}"),

@@ -2,6 +2,8 @@
 //! [`MetricsObserver`]), the per-car logs ([`CarLog`], the [`LogObserver`]), and the run's
 //! result ([`RunResult`]).
 
+use std::cell::RefCell;
+use std::rc::Rc;
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
@@ -186,8 +188,15 @@ pub(crate) fn in_window(s: f64, a: f64, b: f64) -> bool {
 /// The latest chosen plan's peak utilisation on the ground truth, per car: recomputed after
 /// each planning cycle of a car driven by a [`PlannerAgent`] (directly or behind an
 /// [`ExternalDriver`] in `target` mode); 0 for other drivers and before the first plan.
+///
+/// Clones share one state: the [`MetricsObserver`] and the [`LogObserver`] of a run both call
+/// [`PlanWatch::update`] and the second call of a step finds nothing new, so each chosen plan is
+/// evaluated on the truth once.
 #[derive(Debug, Clone)]
-pub struct PlanWatch {
+pub struct PlanWatch(Rc<RefCell<WatchState>>);
+
+#[derive(Debug)]
+struct WatchState {
     truth: Arc<GripMap>,
     margins: Vec<f64>,
     cycles: Vec<u64>,
@@ -212,32 +221,35 @@ impl PlanWatch {
             .iter()
             .map(|d| planner_of(d).map_or(0, |a| a.cycles()))
             .collect();
-        PlanWatch {
+        PlanWatch(Rc::new(RefCell::new(WatchState {
             truth,
             plan_u: vec![0.0; margins.len()],
             margins,
             cycles,
-        }
+        })))
     }
 
-    /// Catches up with the planning cycles of `drivers`.
-    pub fn update<D: Driver>(&mut self, drivers: &[D]) {
+    /// Catches up with the planning cycles of `drivers` (nothing to do when a clone already
+    /// did this step).
+    pub fn update<D: Driver>(&self, drivers: &[D]) {
+        let mut w = self.0.borrow_mut();
+        let w = &mut *w;
         for (i, d) in drivers.iter().enumerate() {
             if let Some(a) = planner_of(d)
-                && a.cycles() != self.cycles[i]
+                && a.cycles() != w.cycles[i]
             {
-                self.cycles[i] = a.cycles();
+                w.cycles[i] = a.cycles();
                 let p = a.planner();
-                let u = p.candidate_utilisation(p.stats().chosen, GripSource::Map(&self.truth));
+                let u = p.candidate_utilisation(p.stats().chosen, GripSource::Map(&w.truth));
                 // Against the full limits: the planner's relative margin scales them.
-                self.plan_u[i] = u.unwrap_or(0.0) * (1.0 - self.margins[i]);
+                w.plan_u[i] = u.unwrap_or(0.0) * (1.0 - w.margins[i]);
             }
         }
     }
 
     /// Car `i`'s latest planned true utilisation.
     pub fn get(&self, i: usize) -> f64 {
-        self.plan_u[i]
+        self.0.borrow().plan_u[i]
     }
 }
 

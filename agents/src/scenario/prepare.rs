@@ -133,14 +133,22 @@ impl Prepared {
         };
         let gg = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
         let gg_line = GgLookup::new(&tables, LINE_MARGIN, Edge::Clamp)?;
-        Ok(Prepared {
+        let prepared = Prepared {
             scenario,
             track,
             truth,
             tables,
             gg,
             gg_line,
-        })
+        };
+        // Every run's beliefs are built once now: a bad one fails the file at load, naming the
+        // run and the car, not when its run starts after the others have finished.
+        for rd in &prepared.scenario.runs {
+            for c in &prepared.scenario.cars {
+                prepared.belief_in(rd, c)?;
+            }
+        }
+        Ok(prepared)
     }
 
     /// The scenario.

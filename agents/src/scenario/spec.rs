@@ -239,12 +239,26 @@ pub struct MetricsDef {
     pub ego: Option<String>,
     /// A corner `[s_in, s_out]` [m]: the entry speed is the ego's speed at `s_in`, the lateral
     /// position its offsets between both.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_pair")]
     pub turn: Option<(f64, f64)>,
     /// The metrics to report, in order (names from [`METRICS`]); none: every metric a run
     /// has a value for. Results always carry every metric; this selects what tables show.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub report: Option<Vec<String>>,
+}
+
+/// `[a, b]` exactly (serde's tuple reading would drop a third value silently).
+fn exact_pair<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<(f64, f64)>, D::Error> {
+    let v: Vec<f64> = Deserialize::deserialize(d)?;
+    match v[..] {
+        [a, b] => Ok(Some((a, b))),
+        _ => Err(serde::de::Error::invalid_length(
+            v.len(),
+            &"a pair [s_in, s_out]",
+        )),
+    }
 }
 
 fn six() -> usize {
@@ -310,15 +324,7 @@ impl Scenario {
 
     /// Reads and parses a scenario file.
     pub fn load(path: &Path) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
-                Error::NotFound {
-                    path: path.display().to_string(),
-                }
-            } else {
-                Error::io(format!("scenario {}", path.display()), e)
-            }
-        })?;
+        let text = griprace_env_core::error::read_to_string(path)?;
         Scenario::from_toml(&text, &path.display().to_string())
     }
 
@@ -335,9 +341,10 @@ impl Scenario {
                 self.version
             )));
         }
-        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.1) {
+        // As the env: at least 0.1 ms, so that a run is at most 3.6·10⁷ steps.
+        if !(self.dt.is_finite() && self.dt >= 1e-4 && self.dt <= 0.1) {
             return Err(Error::invalid(format!(
-                "dt = {} must lie in (0, 0.1] s",
+                "dt = {} must lie in [0.0001, 0.1] s",
                 self.dt
             )));
         }
@@ -455,6 +462,22 @@ impl Scenario {
                 .map_err(|e| e.context(format!("{what}.planner")))?;
             if let Some(b) = &c.belief {
                 check_belief(b, &format!("{what}.belief"))?;
+            }
+        }
+        // Two cars on one spot would start in contact (an AV21 is 4.9 m × 1.9 m).
+        for (j, b) in self.cars.iter().enumerate() {
+            for (i, a) in self.cars[..j].iter().enumerate() {
+                let (ds, dn) = (b.start.s - a.start.s, b.start.n - a.start.n);
+                if ds.abs() < 5.0 && dn.abs() < 2.0 {
+                    return Err(Error::invalid(format!(
+                        "car[{j}] ({:?}).start overlaps car[{i}] ({:?}): {:.2} m apart along \
+                         and {:.2} m across the track (at least 5 m or 2 m needed)",
+                        b.name,
+                        a.name,
+                        ds.abs(),
+                        dn.abs()
+                    )));
+                }
             }
         }
         if self.runs.is_empty() {

@@ -134,7 +134,7 @@ def bench_planner(
     """Times one cycle of the sampling planner (1200 candidates × 30 points, one opponent) on
     ``track`` with the belief GripMap look-ups and without them, interleaved (``rounds``
     alternations of ``per_round`` cycles, medians; the overhead is the median ratio of paired
-    rounds; on the calling thread). The racing line is the
+    rounds; on a worker thread, Ctrl-C stops it). The racing line is the
     reference CSV ``raceline`` or, without it, the fixed-path speed profile along the centre line
     under the tables in ``gg``. Returns ``cycle_ms_with_gripmap``, ``cycle_ms_without_gripmap``,
     ``overhead_ratio`` (with/without, median of the rounds), ``candidates``, ``points``,

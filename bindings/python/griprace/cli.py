@@ -28,6 +28,7 @@ from . import (
     generate_gg,
     optimize_raceline,
 )
+from ._io import atomic_open, check_output_dir, check_output_file
 from .exceptions import ConfigError
 
 if TYPE_CHECKING:
@@ -285,10 +286,8 @@ def _run_scenario(
         os.makedirs(out, exist_ok=True)
         stem = sc.name if sc.variant is None else f"{sc.name}.{sc.variant}"
         path = os.path.join(out, f"{stem}.json")
-        tmp = f"{path}.partial"
-        with open(tmp, "w") as f:
+        with atomic_open(path, "w") as f:
             json.dump(result, f)
-        os.replace(tmp, path)
         written = [path]
         if plots:
             from .plots import scenario_figures
@@ -633,10 +632,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
         os.makedirs(args.out, exist_ok=True)
         stem = _file_stem(sc.name if sc.variant is None else f"{sc.name}.{sc.variant}")
         path = os.path.join(args.out, f"{stem}.learning.json")
-        with open(path, "w") as f:
+        with atomic_open(path, "w") as f:
             json.dump(to_json(ev), f)
         png = os.path.join(args.out, f"{stem}_learning.png")
-        plot_learning(ev).savefig(png, dpi=DPI)
+        with atomic_open(png) as f:
+            plot_learning(ev).savefig(f, dpi=DPI, format="png")
         for p in (path, png):
             print(f"wrote {p}", file=sys.stderr)
     return 0
@@ -661,6 +661,22 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     )
     print(f"wrote {path}")
     return 0
+
+
+def _count(lo: int, hi: int) -> Any:
+    """An argparse type: a whole number in [lo, hi] (else a usage error, exit 2)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is out of range [{lo}, {hi}]")
+        return v
+
+    parse.__name__ = f"whole number in [{lo}, {hi}]"
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -730,13 +746,19 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--track", default="lvms_oval", help="built-in track (default: lvms_oval)")
     d.add_argument("--out", default="gripmap.png", help="PNG to write (default: gripmap.png)")
     d.add_argument(
-        "--s-dim", type=int, default=None, help=f"cells along s (default: length/{DEMO_DS:g} m)"
+        "--s-dim",
+        type=_count(1, 1_000_000),
+        default=None,
+        help=f"cells along s (default: length/{DEMO_DS:g} m)",
     )
     d.add_argument(
-        "--n-dim", type=int, default=32, help="cells per side across the track (default: 32)"
+        "--n-dim",
+        type=_count(1, 4096),
+        default=32,
+        help="cells per side across the track (default: 32)",
     )
-    d.add_argument("--width", type=int, default=1200, help="image width in px")
-    d.add_argument("--height", type=int, default=900, help="image height in px")
+    d.add_argument("--width", type=_count(16, 16384), default=1200, help="image width in px")
+    d.add_argument("--height", type=_count(16, 16384), default=900, help="image height in px")
     d.set_defaults(func=cmd_map)
     t = sub.add_parser("tracks", help="list the built-in tracks")
     t.set_defaults(func=cmd_tracks)
@@ -753,11 +775,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="comma-separated g-tilde values [m/s^2] (default: 20 from 0.5 g to 3.5 g)",
     )
-    gg.add_argument("--n-alpha", type=int, default=250, help="polar angles (default: 250)")
+    gg.add_argument(
+        "--n-alpha", type=_count(4, 100_000), default=250, help="polar angles (default: 250)"
+    )
     gg.add_argument(
         "--theta", type=float, default=1.0, help="grip factor of the tyres (default: 1)"
     )
-    gg.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    gg.add_argument(
+        "--threads", type=_count(1, 1024), default=None, help="worker threads (default: all cores)"
+    )
     gg.add_argument("--compare", default=None, help="reference table directory on the same grid")
     gg.set_defaults(func=cmd_gg)
     r = sub.add_parser(
@@ -812,9 +838,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="speed cap [m/s] (default: the vehicle's, or the scenario car's)",
     )
     r.add_argument(
-        "--max-iter", type=int, default=3000, help="solver iteration limit (default 3000)"
+        "--max-iter",
+        type=_count(1, 1_000_000),
+        default=3000,
+        help="solver iteration limit (default 3000)",
     )
-    r.add_argument("--verbose", type=int, default=0, help="solver log level 0..12 (default 0)")
+    r.add_argument(
+        "--verbose", type=_count(0, 12), default=0, help="solver log level 0..12 (default 0)"
+    )
     r.add_argument(
         "--fixed-path",
         type=float,
@@ -838,10 +869,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="racing-line CSV on the track's grid (default: centre-line speed profile)",
     )
     b.add_argument(
-        "--rounds", type=int, default=21, help="alternations of the two variants (default 21)"
+        "--rounds",
+        type=_count(1, 100_000),
+        default=21,
+        help="alternations of the two variants (default 21)",
     )
     b.add_argument(
-        "--per-round", type=int, default=10, help="cycles per variant and round (default 10)"
+        "--per-round",
+        type=_count(1, 100_000),
+        default=10,
+        help="cycles per variant and round (default 10)",
     )
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
@@ -868,11 +905,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --model: cells without evidence plan on prior - OFFSET (default 0)",
     )
     ln.add_argument(
-        "--laps", type=int, default=None, help="lap attempts per session (default: the scenario's)"
+        "--laps",
+        type=_count(1, 10_000),
+        default=None,
+        help="lap attempts per session (default: the scenario's)",
     )
     ln.add_argument(
         "--seed",
-        type=int,
+        type=_count(0, 2**32 - 1),
         default=0,
         help="dataset seed: another random-field ground truth (default 0: the file's)",
     )
@@ -896,16 +936,22 @@ def build_parser() -> argparse.ArgumentParser:
     ds.add_argument(
         "--seeds",
         nargs="+",
-        type=int,
+        type=_count(0, 2**32 - 1),
         default=[0],
         help="dataset seeds: k sets the world seed and the random-field truth seed "
         "to the file's + k (default 0)",
     )
     ds.add_argument(
-        "--laps", type=int, default=None, help="lap attempts per session (default: the scenario's)"
+        "--laps",
+        type=_count(1, 10_000),
+        default=None,
+        help="lap attempts per session (default: the scenario's)",
     )
     ds.add_argument(
-        "--workers", type=int, default=1, help="sessions in parallel (default 1; same data)"
+        "--workers",
+        type=_count(1, 1024),
+        default=1,
+        help="sessions in parallel (default 1; same data)",
     )
     ds.add_argument("--out", required=True, help=".npz file to write")
     ds.add_argument(
@@ -915,13 +961,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: The commands whose ``--out`` is a directory; the others' is a file.
+_OUT_DIRS = {"demo", "scenario", "gg", "learn"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        # Output paths are checked before the work starts (nothing is computed for nothing).
+        if getattr(args, "out", None):
+            check = check_output_dir if args.command in _OUT_DIRS else check_output_file
+            check(args.out, "--out")
         return int(args.func(args))
     except (ValueError, OSError) as e:
         print(f"griprace: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:
+        # Ctrl-C: the long call stopped at its next check (within 0.5 s); nothing was written.
+        print(f"griprace: {e or 'interrupted'}; nothing written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

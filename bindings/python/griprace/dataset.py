@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from ._core import FEATURE_SCHEMA_VERSION, ScenarioCore, feature_columns
+from ._io import atomic_open
 
 __all__ = [
     "COLUMNS",
@@ -256,7 +257,7 @@ def save(
     if p.parent and not p.parent.exists():
         p.parent.mkdir(parents=True, exist_ok=True)
     schema = json.dumps(_schema(meta or {}))
-    with open(p, "wb") as f:
+    with atomic_open(p) as f:
         # numpy's stub matches the ``**`` arrays against ``allow_pickle: bool`` (numpy >= 2.1)
         np.savez_compressed(f, **cols, **{_SCHEMA_KEY: np.asarray(schema)})  # type: ignore[arg-type]
     return p

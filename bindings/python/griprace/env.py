@@ -118,7 +118,8 @@ The race. ``track`` is a built-in track (``"lvms_oval"``, the default, or any na
 is yours, the others are opponents of model ``opponent_model`` (``"point_mass"``). Your car is
 ``car_model``: ``"single_track"`` (the default, a dynamic single-track car with Pacejka tyres
 and the AV21's parameters) or ``"point_mass"``. ``start`` is ``"rolling"`` (the default: the
-cars in a staggered line already at ``start_speed``, 40 m/s) or ``"grid"`` (standing start).
+cars in a staggered line already at ``start_speed``, 40 m/s) or ``"grid"`` (standing start);
+the reset seed moves each car's slot a little (``start_jitter``).
 The opponents plan every ``opponent_period`` seconds (0.1) with the sampling planner, whose
 options ``opponent_planner`` (a dict) can override. ``gg`` is a directory of g-g-g-v tables
 (``.npy``, as ``griprace gg --out`` writes them) used by the planners and the racing line;
@@ -178,6 +179,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from ._core import GripMap, RaceEnvCore
+from .exceptions import InvalidInputError
 
 if TYPE_CHECKING:
     # typing.Unpack is 3.11+; type checkers know typing_extensions (never imported at run time).
@@ -240,13 +242,27 @@ def check_frame_size(width: int, height: int) -> tuple[int, int]:
     return w, h
 
 
+def in_use_error(e: RuntimeError, what: str) -> Exception:
+    """PyO3's bare "Already borrowed" (a second thread calling into an env that is stepping)
+    as an error that says so; any other RuntimeError unchanged."""
+    if "borrow" not in str(e):
+        return e
+    return InvalidInputError(
+        f"{what} is in use by another thread: an env is not thread-safe (give each thread its "
+        "own env, or a vector env)"
+    )
+
+
 def as_actions(
     action: Any, shape: tuple[int, ...], what: str = "action"
 ) -> npt.NDArray[np.float64]:
     """``action`` as a float64 array of exactly ``shape`` (the core's own dtype: no copy when it
     already is one, so the core reads it without a conversion); a wrong shape raises
     ``ValueError``. Range and NaN checks are the core's."""
-    a = np.asarray(action, dtype=np.float64)
+    raw = np.asarray(action)
+    if raw.dtype.kind not in "biuf":  # complex, strings, objects: no silent cast
+        raise InvalidInputError(f"{what} must be real numbers, got dtype {raw.dtype}")
+    a = np.asarray(raw, dtype=np.float64)
     if a.shape != shape:
         raise ValueError(f"{what} must have shape {shape}, got {a.shape}")
     return a
@@ -320,6 +336,8 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
     - ``max_laps`` (2): truncate once car 0 completed this many laps (0: no limit).
     - ``start`` (``"rolling"``): ``"rolling"`` or ``"grid"``.
     - ``start_speed`` (40.0): speed of a rolling start [m/s].
+    - ``start_jitter`` (``[2.5, 0.5, 2.0]``): half-ranges of the seeded start perturbation along
+      s [m], across [m] and of the speed [m/s]; zeros: the plain start whatever the seed.
     - ``opponent_period`` (0.1): planning period of the opponents [s].
     - ``opponent_planner`` (``{}``): options of the opponents' sampling planner.
     - ``reward`` (``{"progress": 0.01, "grip_overuse": 1.0, "off_track": 1.0, "contact": 10.0,
@@ -394,14 +412,20 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
         if seed is None and self._first_reset:
             seed = int(self._config["seed"])
         super().reset(seed=seed)
-        obs = self.core.reset(seed)
+        try:
+            obs = self.core.reset(seed)
+        except RuntimeError as e:
+            raise in_use_error(e, "GripRaceEnv") from None
         self._first_reset = False
         if self._window is not None:
             self._window.show(self.core.render(*self._size))
         return obs[0], self.core.info(0)
 
     def step(self, action: ActArray) -> tuple[ObsArray, SupportsFloat, bool, bool, dict[str, Any]]:
-        out = self.core.step1(action)  # shape, NaN and range checks are the core's
+        try:
+            out = self.core.step1(action)  # shape, NaN and range checks are the core's
+        except RuntimeError as e:
+            raise in_use_error(e, "GripRaceEnv") from None
         if self._window is not None:
             self._window.show(self.core.render(*self._size))
         return out

@@ -10,7 +10,8 @@ builtin exception GripRace raised before the hierarchy existed, so ``except Valu
     ├── SolverError        (ValueError)         a solver that did not converge: status, iterations
     ├── InvalidInputError  (ValueError)         a bad argument: shape, range, NaN
     ├── DataNotFoundError  (FileNotFoundError)  a file that does not exist
-    └── GripRaceIOError    (OSError)            any other I/O failure
+    ├── GripRaceIOError    (OSError)            any other I/O failure
+    └── InternalError      (RuntimeError)       a bug in GripRace (a Rust panic, caught)
 
 A Python driver's, estimator's or callback's own exception is raised unchanged.
 """
@@ -22,6 +23,7 @@ __all__ = [
     "DataNotFoundError",
     "GripRaceError",
     "GripRaceIOError",
+    "InternalError",
     "InvalidInputError",
     "SolverError",
     "TrackError",
@@ -54,3 +56,7 @@ class DataNotFoundError(GripRaceError, FileNotFoundError):
 
 class GripRaceIOError(GripRaceError, OSError):
     """Any other I/O failure."""
+
+
+class InternalError(GripRaceError, RuntimeError):
+    """A bug in GripRace: a Rust panic caught at the boundary (please report it)."""

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ._io import atomic_open
 from .dataset import TARGET, reseeded, scenario_core
 
 __all__ = [
@@ -241,7 +242,7 @@ class GripModel:
             "kind": "griprace.GripModel",
             "version": 1,
         }
-        with open(p, "wb") as f:
+        with atomic_open(p) as f:
             np.savez(
                 f,
                 weights=self.weights,

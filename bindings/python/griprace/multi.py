@@ -45,6 +45,7 @@ from .env import (
     check_render_mode,
     config_to_json,
     fps_of,
+    in_use_error,
 )
 
 AgentID = str
@@ -143,7 +144,10 @@ class GripRaceParallelEnv(ParallelEnv[AgentID, ObsArray, ActArray]):
         ``options`` is accepted and ignored (none are defined yet)."""
         if seed is None and self._first_reset:
             seed = int(self._config["seed"])
-        obs = self.core.reset(seed)
+        try:
+            obs = self.core.reset(seed)
+        except RuntimeError as e:
+            raise in_use_error(e, "GripRaceParallelEnv") from None
         self._first_reset = False
         self._obs = obs
         self.agents = list(self.possible_agents)
@@ -179,7 +183,10 @@ class GripRaceParallelEnv(ParallelEnv[AgentID, ObsArray, ActArray]):
         shape = self.action_spaces[self.agents[0]].shape
         for agent in self.agents:
             buf[self._index[agent]] = as_actions(actions[agent], shape, f"action of {agent}")
-        obs, reward, terminated, truncated = self.core.step(buf)
+        try:
+            obs, reward, terminated, truncated = self.core.step(buf)
+        except RuntimeError as e:
+            raise in_use_error(e, "GripRaceParallelEnv") from None
         self._obs = obs
         live = self.agents
         idx = [self._index[a] for a in live]

@@ -33,6 +33,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ._io import atomic_open
+
 if TYPE_CHECKING:
     from os import PathLike
 
@@ -476,7 +478,8 @@ def scenario_figures(
     for suffix, fig in figures:
         fig.tight_layout()
         path = out / f"{stem}_{suffix}.png"
-        fig.savefig(path, dpi=DPI)
+        with atomic_open(path) as f:
+            fig.savefig(f, dpi=DPI, format="png")
         paths.append(path)
     return paths
 

@@ -193,7 +193,8 @@ class Scenario:
         ``reset(spec)`` is called once before the first action with ``car``, ``obs_names``,
         ``period``, ``privileged``. A driver never sees the ground truth unless privileged. The
         results carry the same metrics whoever drives. A driver's exception stops the run and
-        is raised unchanged; nothing is returned.
+        is raised unchanged; nothing is returned. Ctrl-C stops the current run between two steps
+        (``KeyboardInterrupt`` naming the runs that had finished).
 
         Unknown run or car names raise :class:`griprace.ConfigError` (a ``ValueError``) before
         anything runs."""
@@ -222,7 +223,15 @@ class Scenario:
             if progress is not None:
                 progress(n, k, len(names))
             cb = None if sim_progress is None else (lambda t, n=n: sim_progress(n, t))
-            out.append(json.loads(self.core.run_json(n, cb, specs or None)))
+            try:
+                out.append(json.loads(self.core.run_json(n, cb, specs or None)))
+            except KeyboardInterrupt as e:
+                # Stopped between two steps: say which runs had finished (nothing is returned).
+                done = [r["belief"] for r in out]
+                raise KeyboardInterrupt(
+                    f"{e} (scenario {self.name!r}: run {n!r} interrupted, "
+                    f"{len(done)} of {len(names)} runs finished: {done})"
+                ) from None
         return {
             "scenario": self.name,
             "variant": self.variant,

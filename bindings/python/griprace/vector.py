@@ -53,7 +53,9 @@ from .env import (
     check_render_mode,
     config_to_json,
     fps_of,
+    in_use_error,
 )
+from .exceptions import ConfigError
 
 BatchObs = npt.NDArray[np.float32]
 BatchAct = npt.NDArray[np.float32]
@@ -88,6 +90,8 @@ class GripRaceVecEnv(VectorEnv[BatchObs, BatchAct, np.ndarray]):
                 "max_time (simulated seconds) or max_laps instead"
             )
         self._size = check_frame_size(render_width, render_height)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise ConfigError(f"num_envs must be a whole number, got {num_envs!r}")
         self.core = RaceEnvBatchCore(config_to_json(config), int(num_envs))
         self._config: dict[str, Any] = json.loads(self.core.config_json)
         self.num_envs = self.core.num_envs
@@ -155,7 +159,10 @@ class GripRaceVecEnv(VectorEnv[BatchObs, BatchAct, np.ndarray]):
         if seed is None and self._first_reset:
             seed = int(self._config["seed"])
         super().reset(seed=None if seed is None else int(seed))
-        obs = self.core.reset(None if seed is None else int(seed))
+        try:
+            obs = self.core.reset(None if seed is None else int(seed))
+        except RuntimeError as e:
+            raise in_use_error(e, "GripRaceVecEnv") from None
         self._first_reset = False
         return obs, self._infos()
 
@@ -163,7 +170,10 @@ class GripRaceVecEnv(VectorEnv[BatchObs, BatchAct, np.ndarray]):
         self, actions: BatchAct
     ) -> tuple[BatchObs, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         a = as_actions(actions, self._act_shape, "actions")
-        obs, reward, terminated, truncated = self.core.step(a)
+        try:
+            obs, reward, terminated, truncated = self.core.step(a)
+        except RuntimeError as e:
+            raise in_use_error(e, "GripRaceVecEnv") from None
         return obs, reward, terminated, truncated, self._infos()
 
     def render(self) -> tuple[Frame, ...] | None:

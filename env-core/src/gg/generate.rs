@@ -841,6 +841,7 @@ pub fn generate(params: &VehicleParams, opts: &GenerateOptions) -> Result<Genera
         pairs
             .par_iter()
             .map(|&(v, g)| {
+                crate::cancel::check("the g-g-g-v generation")?;
                 let (pts, failed) = solve_pair(&car, v, g, opts);
                 if pts.len() < 3 {
                     return Err(Error::invalid(format!(

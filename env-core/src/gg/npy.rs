@@ -22,7 +22,7 @@ pub struct NpyArray {
 
 /// Reads `path` (see the [module docs](self)).
 pub fn read(path: &Path) -> Result<NpyArray> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path.display(), e))?;
+    let bytes = crate::error::read_bytes(path)?;
     parse(&bytes, &path.display().to_string())
 }
 
@@ -217,7 +217,7 @@ pub fn encode(shape: &[usize], data: &[f64]) -> Result<Vec<u8>> {
 /// Writes `data` with `shape` to `path` (see [`encode`]).
 pub fn write(path: &Path, shape: &[usize], data: &[f64]) -> Result<()> {
     let bytes = encode(shape, data)?;
-    std::fs::write(path, bytes).map_err(|e| Error::io(path.display(), e))
+    crate::error::write_file(path, &bytes)
 }
 
 #[cfg(test)]

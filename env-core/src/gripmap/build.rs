@@ -258,6 +258,15 @@ pub struct RandomField {
 const MAX_FIELD_WORK: f64 = 2e10;
 
 /// Taps of a sampled Gaussian kernel with standard deviation `sigma` cells (unnormalised).
+/// The number of taps of [`gaussian_taps`] (as a float: it may be astronomically large).
+fn n_taps(sigma: f64) -> f64 {
+    if sigma < 1e-3 {
+        1.0
+    } else {
+        2.0 * (3.0 * sigma).ceil() + 1.0
+    }
+}
+
 fn gaussian_taps(sigma: f64) -> Vec<f64> {
     if sigma < 1e-3 {
         return vec![1.0];
@@ -329,10 +338,19 @@ impl GripMap {
         let (s_dim, n_lat) = (grid.s_dim, grid.n_lat());
         let sigma_s = p.corr_length / (2.0 * grid.ds());
         let sigma_n = p.corr_length / (2.0 * grid.dn());
+        // The work bound before any kernel is allocated (a huge corr_length means huge kernels).
+        let work = (s_dim * n_lat) as f64 * (n_taps(sigma_s).min(s_dim as f64) + n_taps(sigma_n));
+        if work > MAX_FIELD_WORK {
+            return Err(Error::invalid(format!(
+                "RandomField corr_length = {} m is too large for this grid ({work:.2e} operations; reduce corr_length or the grid resolution)",
+                p.corr_length
+            )));
+        }
         let mut kn = gaussian_taps(sigma_n);
         normalise_l2(&mut kn);
-        // Fold the s-kernel onto the lap (periodic convolution), then normalise.
-        let ks_full = gaussian_taps(sigma_s);
+        // Fold the s-kernel onto the lap (periodic convolution), then normalise; beyond ten
+        // laps of taps the folded kernel is flat to rounding, so it is cut there.
+        let ks_full = gaussian_taps(sigma_s.min(10.0 * s_dim as f64));
         let rs = (ks_full.len() / 2) as i64;
         let mut ks = vec![0.0; s_dim.min(ks_full.len())];
         let mut offsets = Vec::with_capacity(ks.len());
@@ -346,13 +364,6 @@ impl GripMap {
             offsets.extend(0..s_dim);
         }
         normalise_l2(&mut ks);
-        let work = (s_dim * n_lat) as f64 * (ks.len() + kn.len()) as f64;
-        if work > MAX_FIELD_WORK {
-            return Err(Error::invalid(format!(
-                "RandomField corr_length = {} m is too large for this grid ({work:.2e} operations; reduce corr_length or the grid resolution)",
-                p.corr_length
-            )));
-        }
         let rn = kn.len() / 2;
         let row = n_lat + 2 * rn;
         let mut rng = ChaCha8Rng::seed_from_u64(p.seed);

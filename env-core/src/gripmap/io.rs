@@ -91,7 +91,8 @@ fn theta_values(v: &Value, rows: usize, n_lat: usize) -> Result<Vec<f64>> {
         )));
     };
     let total = rows * n_lat;
-    let mut out = Vec::with_capacity(total);
+    // Reserve what the file holds, not what its header claims (checked against it below).
+    let mut out = Vec::with_capacity(total.min(items.len().saturating_mul(n_lat)));
     if items.first().is_some_and(Value::is_array) {
         if items.len() != rows {
             return Err(Error::invalid(format!(
@@ -202,7 +203,7 @@ impl GripMap {
 
     /// Writes [`GripMap::to_json`] to `path`.
     pub fn save(&self, path: &Path) -> Result<()> {
-        std::fs::write(path, self.to_json()).map_err(|e| Error::io(path.display(), e))
+        crate::error::write_file(path, self.to_json().as_bytes())
     }
 
     /// Reads a map written by [`GripMap::save`] (or by hand), validating everything.

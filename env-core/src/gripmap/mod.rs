@@ -50,8 +50,9 @@ use crate::error::{Error, Result};
 use crate::track::Track;
 use index::Indexer;
 
-/// Smallest valid θ (inclusive).
-pub const THETA_MIN: f64 = 0.0;
+/// Smallest valid θ (inclusive): 5 % of the nominal grip, below wet ice. θ = 0 (no grip at all)
+/// cannot be driven on: every tyre utilisation on it is infinite.
+pub const THETA_MIN: f64 = 0.05;
 /// Largest valid θ (inclusive).
 pub const THETA_MAX: f64 = 3.0;
 
@@ -72,8 +73,10 @@ pub struct Grid {
     pub w_max: f64,
 }
 
-/// Upper bound on the number of cells of one channel (keeps `i·N + j` and allocations sane).
-pub const MAX_CELLS: usize = 1 << 31;
+/// Upper bound on the number of cells of one channel: 2²⁶ cells, 512 MiB of θ (f64), the
+/// memory budget of a map. A finer grid is refused before anything is allocated (a 5 km track
+/// at Δs = 0.1 m with 2·n_dim = 128 columns has 6.4·10⁶ cells).
+pub const MAX_CELLS: usize = 1 << 26;
 
 impl Grid {
     /// A validated grid. `s_dim, n_dim ≥ 1`, `s_max, w_max` finite and > 0, and at most
@@ -138,7 +141,8 @@ impl Grid {
             .filter(|&c| c <= MAX_CELLS);
         if cells.is_none() {
             return Err(Error::invalid(format!(
-                "s_dim·2·n_dim must be ≤ {MAX_CELLS} cells, got s_dim = {} and n_dim = {}",
+                "s_dim·2·n_dim must be ≤ {MAX_CELLS} cells (512 MiB of θ, the map's memory \
+                 budget), got s_dim = {} and n_dim = {}",
                 self.s_dim, self.n_dim
             )));
         }

@@ -487,7 +487,7 @@ pub fn save_png(
     path: &FsPath,
 ) -> Result<()> {
     let png = render_png(track, gm, opts)?;
-    std::fs::write(path, png).map_err(|e| Error::io(path.display(), e))
+    crate::error::write_file(path, &png)
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use super::spline::PeriodicSpline;
-use super::{COLUMNS, Origin, Track, TrackNodes, omega, unwrap_angles};
+use super::{COLUMNS, Origin, Track, TrackNodes, omega, plausible, unwrap_angles};
 use crate::error::{Error, Result, read_to_string};
 
 /// The track file formats GripRace reads.
@@ -358,11 +358,26 @@ pub fn parse_racetrack_db(text: &str, path: &str, name: &str) -> Result<Track> {
     );
     for r in 0..xs.len() {
         for (col, v) in [("w_tr_right_m", wr[r]), ("w_tr_left_m", wl[r])] {
-            if v <= 0.0 {
+            if v <= 0.0 || v > plausible::MAX_HALF_WIDTH_M {
                 return Err(Error::parse(
                     path,
                     t.lines[r],
-                    format!("column {col}: width {v} must be > 0"),
+                    format!(
+                        "column {col}: width {v} must be > 0 and ≤ {} m",
+                        plausible::MAX_HALF_WIDTH_M
+                    ),
+                ));
+            }
+        }
+        for (col, v) in [("x_m", xs[r]), ("y_m", ys[r])] {
+            if !plausible::coordinate_ok(v) {
+                return Err(Error::parse(
+                    path,
+                    t.lines[r],
+                    format!(
+                        "column {col}: value {v} is implausible (expected |value| ≤ {:e} m)",
+                        plausible::MAX_COORD_M
+                    ),
                 ));
             }
         }
@@ -394,6 +409,18 @@ pub fn parse_racetrack_db(text: &str, path: &str, name: &str) -> Result<Track> {
         }
     }
     let u_end = u.pop().expect("closing parameter");
+    // Checked before the resampling (a node per metre) allocates by it.
+    if u_end > plausible::MAX_LENGTH_M {
+        return Err(Error::parse(
+            path,
+            0,
+            format!(
+                "the centre line is {u_end:.0} m long, more than the {} m a track may have \
+                 (rows out of order, or not in metres?)",
+                plausible::MAX_LENGTH_M
+            ),
+        ));
+    }
     let sx = PeriodicSpline::new(&u, &xs, u_end);
     let sy = PeriodicSpline::new(&u, &ys, u_end);
     // Arc length of each piece by 8-point Gauss–Legendre on sub-intervals.

@@ -8,6 +8,7 @@
 pub mod builtin;
 mod frenet;
 pub mod io;
+pub mod plausible;
 pub mod procedural;
 mod smooth;
 mod spline;
@@ -344,6 +345,24 @@ impl Track {
                 ));
             }
         }
+        // Plausibility (module `plausible`): coordinates, widths and rates bounded.
+        for (k, col) in nodes.columns().iter().enumerate() {
+            let (limit, unit) = match COLUMNS[k] {
+                "x_m" | "y_m" | "z_m" | "s_m" => (plausible::MAX_COORD_M, "m"),
+                "w_tr_left_m" | "w_tr_right_m" => (plausible::MAX_HALF_WIDTH_M, "m"),
+                c if c.ends_with("_radpm") => (plausible::MAX_RATE_RAD_M, "rad/m"),
+                _ => continue,
+            };
+            if let Some(r) = col.iter().position(|v| v.abs() > limit) {
+                return Err(err(
+                    Some(r),
+                    format!(
+                        "column {}: value {} is implausible (expected |value| ≤ {limit:e} {unit})",
+                        COLUMNS[k], col[r]
+                    ),
+                ));
+            }
+        }
         for r in 1..rows {
             if nodes.s[r] <= nodes.s[r - 1] {
                 return Err(err(
@@ -416,6 +435,27 @@ impl Track {
             *v -= s0;
         }
         let length = nodes.s[last];
+        if !(plausible::MIN_LENGTH_M..=plausible::MAX_LENGTH_M).contains(&length) {
+            return Err(err(
+                Some(last),
+                format!(
+                    "lap length {length} m is implausible (expected {} m to {} m)",
+                    plausible::MIN_LENGTH_M,
+                    plausible::MAX_LENGTH_M
+                ),
+            ));
+        }
+        if let Some((i, j)) = plausible::self_crossing(&nodes.x, &nodes.y, &nodes.z) {
+            return Err(err(
+                Some(j),
+                format!(
+                    "the reference line crosses itself: its segments after nodes {i} and {j} \
+                     (s = {:.1} m and {:.1} m) meet at nearly the same height (rows out of \
+                     order?)",
+                    nodes.s[i], nodes.s[j]
+                ),
+            ));
+        }
         // Ω' by forward differences over the mean spacing, last entry copied from the first.
         let mean_ds = length / last as f64;
         let fd = |c: &Vec<f64>| {

@@ -58,7 +58,7 @@
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::{Origin, Track, TrackNodes};
+use super::{Origin, Track, TrackNodes, plausible};
 use crate::error::{Error, Result};
 
 /// Default blend length between segments [m].
@@ -197,6 +197,14 @@ pub fn build(text: &str, path: &str) -> Result<(Track, BuildReport)> {
     let mut result: Option<Converged> = None;
     for it in 0..40 {
         let plan = Plan::new(&spec, &lengths, mu_off);
+        // Checked before the nodes are allocated by it.
+        if plan.length.is_nan() || plan.length > plausible::MAX_LENGTH_M {
+            return Err(err0(format!(
+                "the lap would be {:.0} m long, more than the {} m a track may have",
+                plan.length,
+                plausible::MAX_LENGTH_M
+            )));
+        }
         let rows_n = ((plan.length / spec.node_spacing).ceil() as usize).max(3);
         let s_nodes: Vec<f64> = (0..=rows_n)
             .map(|k| plan.length * k as f64 / rows_n as f64)
@@ -478,8 +486,14 @@ fn parse(text: &str, path: &str) -> Result<Spec> {
         let positive = |f: &Option<Spanned<f64>>, field: &str, what: &str| -> Result<f64> {
             match num(f) {
                 None => Err(missing(field, what)),
-                Some((x, _)) if x.is_finite() && x > 0.0 => Ok(x),
-                Some((x, l)) => Err(fe(l, format!("`{field}` = {x} must be > 0"))),
+                Some((x, _)) if x.is_finite() && x > 0.0 && x <= plausible::MAX_LENGTH_M => Ok(x),
+                Some((x, l)) => Err(fe(
+                    l,
+                    format!(
+                        "`{field}` = {x} must be > 0 and ≤ {} m",
+                        plausible::MAX_LENGTH_M
+                    ),
+                )),
             }
         };
         let unused = |f: bool, field: &str, kind: &str| -> Result<()> {

@@ -226,11 +226,7 @@ impl TrajectoryLog {
             .map_err(|e| Error::invalid(format!("{}: {e}", path.display())))?;
             entries.push((format!("{name}.npy"), bytes));
         }
-        let file = std::fs::File::create(path).map_err(|e| Error::io(path.display(), e))?;
-        let mut w = std::io::BufWriter::new(file);
-        write_zip(&mut w, &entries)
-            .and_then(|_| w.flush())
-            .map_err(|e| Error::io(path.display(), e))
+        crate::error::write_atomic(path, |w| write_zip(w, &entries))
     }
 }
 
@@ -285,7 +281,7 @@ fn too_big() -> std::io::Error {
 }
 
 /// Writes a zip archive of stored (uncompressed) `entries` (name, bytes).
-fn write_zip(w: &mut impl Write, entries: &[(String, Vec<u8>)]) -> std::io::Result<()> {
+fn write_zip(w: &mut dyn Write, entries: &[(String, Vec<u8>)]) -> std::io::Result<()> {
     // DOS date 1980-01-01 00:00.
     const DATE: u16 = 0x0021;
     let mut offset: u64 = 0;

@@ -81,6 +81,8 @@ pub struct WorldConfig {
     pub race: race::RaceConfig,
     /// How the cars are placed on reset.
     pub start: start::StartConfig,
+    /// Seeded perturbation of grid and rolling starts (none by default).
+    pub start_jitter: start::Jitter,
 }
 
 impl Default for WorldConfig {
@@ -91,6 +93,7 @@ impl Default for WorldConfig {
             contact: contact::ContactConfig::default(),
             race: race::RaceConfig::default(),
             start: start::StartConfig::default(),
+            start_jitter: start::Jitter::default(),
         }
     }
 }
@@ -107,6 +110,7 @@ impl WorldConfig {
         self.contact.validate()?;
         self.race.validate()?;
         self.start.validate()?;
+        self.start_jitter.validate()?;
         Ok(())
     }
 }
@@ -277,19 +281,28 @@ impl World {
         Ok(w)
     }
 
-    /// Places the cars again by the start configuration (sampled starts draw from the world's
-    /// generator, reseeded when `seed` is given) and clears time, events and race bookkeeping.
+    /// Places the cars again by the start configuration (sampled starts and the start jitter
+    /// draw from the world's generator, reseeded when `seed` is given) and clears time, events
+    /// and race bookkeeping.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<()> {
         if let Some(s) = seed {
             self.cfg.seed = s;
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
-        let placements = start::place(
+        let mut placements = start::place(
             &self.track,
             &self.cfg.start,
             self.slots.len(),
             &mut self.rng,
         )?;
+        if matches!(
+            self.cfg.start,
+            start::StartConfig::Grid { .. } | start::StartConfig::Rolling { .. }
+        ) {
+            self.cfg
+                .start_jitter
+                .apply(&self.track, &mut placements, &mut self.rng);
+        }
         for (slot, p) in self.slots.iter_mut().zip(&placements) {
             start::apply(&mut slot.car, p, &self.track);
             // The signals must describe the placed car before the first step.

@@ -167,6 +167,63 @@ fn range(what: &str, (lo, hi): (f64, f64)) -> Result<()> {
     }
 }
 
+/// A seeded perturbation of grid and rolling starts: each car's `s`, `n` and speed move by
+/// uniform draws in `±s`, `±n`, `±speed` from the world's generator, so that the seed of a
+/// reset changes where the cars start (a car that the lateral draw would put off the track
+/// keeps its `n`; speeds stay ≥ 0). All zero (the default): no draws, the plain start.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Jitter {
+    /// Half-range along s [m].
+    pub s: f64,
+    /// Half-range across the track [m].
+    pub n: f64,
+    /// Half-range of the start speed [m/s].
+    pub speed: f64,
+}
+
+impl Jitter {
+    /// Checks that every half-range is finite and ≥ 0 (s at most 50 m, n at most 5 m, the
+    /// speed at most 20 m/s: a perturbation, not another start).
+    pub fn validate(&self) -> Result<()> {
+        for (what, v, hi) in [
+            ("start_jitter.s", self.s, 50.0),
+            ("start_jitter.n", self.n, 5.0),
+            ("start_jitter.speed", self.speed, 20.0),
+        ] {
+            if !(v.is_finite() && (0.0..=hi).contains(&v)) {
+                return Err(Error::invalid(format!(
+                    "{what} = {v} must lie in [0, {hi}]"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether it changes nothing.
+    pub fn is_zero(&self) -> bool {
+        self.s == 0.0 && self.n == 0.0 && self.speed == 0.0
+    }
+
+    /// Moves `placements` by draws from `rng` (three per car, in car order; none when zero).
+    pub fn apply(&self, track: &Track, placements: &mut [Placement], rng: &mut ChaCha8Rng) {
+        if self.is_zero() {
+            return;
+        }
+        let mut draw = |h: f64| {
+            let u: f64 = rng.random();
+            (2.0 * u - 1.0) * h
+        };
+        for p in placements {
+            let (ds, dn, dv) = (draw(self.s), draw(self.n), draw(self.speed));
+            p.s = track.wrap_s(p.s + ds);
+            if on_track(track, p.s, p.n + dn) {
+                p.n += dn;
+            }
+            p.speed = (p.speed + dv).max(0.0);
+        }
+    }
+}
+
 /// Where one car starts.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Placement {

@@ -9,6 +9,7 @@
 
 mod common;
 
+mod fuzz_parsers;
 mod gg_generate;
 mod gg_tables;
 mod gripmap_data;

@@ -1,7 +1,6 @@
 //! Tests of the sampling planner (`griprace_agents::planner::sampling`).
 
-#[path = "../../env-core/tests/core/common/mod.rs"]
-mod common;
+use crate::common;
 
 use griprace_agents::planner::{
     EgoState, GripSource, Opponent, Planner, PlannerConfig, Prediction, RacingLine, Trajectory,

@@ -3,8 +3,7 @@
 
 use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
-#[path = "../../env-core/tests/core/common/mod.rs"]
-mod common;
+use crate::common;
 
 /// Shipped scenarios read `data:` tracks from the test data (a CI run without it fails).
 fn paths() -> Paths {
@@ -68,21 +67,26 @@ fn lvms_outside_pass_shows_the_papers_result() {
 /// The same incident on the real TUM Las Vegas track (variant `tum`, needs the data).
 #[test]
 fn lvms_outside_pass_on_the_real_tum_track_shows_the_papers_result() {
-    let sc = scenario::builtin("lvms-outside-pass")
-        .unwrap()
-        .variant("tum")
-        .unwrap();
+    let Some(sc) = tum_variant() else { return };
     papers_result(Prepared::new(sc, &paths(), None).unwrap());
+}
+
+/// The `tum` variant of the Las Vegas pass; none (a skip, said on stderr) without the data.
+fn tum_variant() -> Option<Scenario> {
+    common::data_dir()?;
+    Some(
+        scenario::builtin("lvms-outside-pass")
+            .unwrap()
+            .variant("tum")
+            .unwrap(),
+    )
 }
 
 /// A racing line is a constant offset: one beyond the narrowest point is rejected, naming
 /// the car and the usable band.
 #[test]
 fn a_racing_line_beyond_the_narrowest_point_is_rejected() {
-    let sc = scenario::builtin("lvms-outside-pass")
-        .unwrap()
-        .variant("tum")
-        .unwrap();
+    let Some(sc) = tum_variant() else { return };
     let mut wide = sc.clone();
     wide.cars[0].line_offset = 5.0; // the track is 6.37 m wide on the left at s ≈ 1484 m
     let e = Prepared::new(wide, &paths(), None).unwrap_err().to_string();

@@ -1,7 +1,6 @@
 //! Tests of the minimum-lap-time OCP (`griprace_agents::raceline::ocp`).
 
-#[path = "../../env-core/tests/core/common/mod.rs"]
-mod common;
+use crate::common;
 
 use griprace_agents::raceline::ocp::{
     GgDiff, OcpReport, derivative_check, optimize, optimize_with_report,

@@ -3,8 +3,7 @@
 //! lap of the built-in oval for both models with determinism, the opponent predictions and
 //! the configuration checks.
 
-#[path = "../../env-core/tests/core/common/mod.rs"]
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 

@@ -1,7 +1,6 @@
 //! The fixed-path speed profile and the raceline CSV layout.
 
-#[path = "../../env-core/tests/core/common/mod.rs"]
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

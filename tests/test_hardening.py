@@ -1,0 +1,348 @@
+"""Hostile and careless input: tiny files that claim huge sizes, absurd numbers, interrupts,
+threads, seeds. Each case is a regression test of a failure found by trying to break the package
+(see docs/errors.md): the expected clean error, or the fixed behaviour."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import griprace
+from griprace import GripMap, Scenario, Track
+
+BUILTIN = Path(__file__).resolve().parent.parent / "tracks"
+
+
+def run_py(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+# -- 1. tiny files that used to abort the process or reserve gigabytes ------------------------
+
+
+def test_a_racetrack_database_csv_with_huge_coordinates_is_refused(tmp_path):
+    p = tmp_path / "huge.csv"
+    p.write_text(
+        "# x_m,y_m,w_tr_right_m,w_tr_left_m\n0,0,5,5\n1e9,0,5,5\n1e9,1e9,5,5\n0,1e9,5,5\n0,0,5,5\n"
+    )
+    with pytest.raises(griprace.TrackError, match=r"huge.csv:3: column x_m: value 1000000000"):
+        Track.from_file(str(p))
+
+
+def test_a_procedural_track_of_absurd_length_is_refused(tmp_path):
+    text = (BUILTIN / "road_course.toml").read_text()
+    for field in ("length", "radius"):
+        bad = text.replace(f"{field} = ", f"{field} = 1e12 # ", 1)
+        p = tmp_path / f"{field}.toml"
+        p.write_text(bad)
+        with pytest.raises(griprace.TrackError, match=rf"`{field}` = 1000000000000 must be > 0"):
+            Track.from_file(str(p))
+
+
+def test_a_gripmap_header_claiming_a_huge_grid_is_refused_before_allocating(tmp_path, oval):
+    p = tmp_path / "big.json"
+    p.write_text(
+        json.dumps(
+            {
+                "format": "griprace.gripmap",
+                "version": 1,
+                "track": oval.name,
+                "s_max": oval.length,
+                "s_dim": 134217728,
+                "n_dim": 4,
+                "w_max": 10.0,
+                "channels": ["theta"],
+                "theta": [],
+            }
+        )
+    )
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match="memory budget"):
+        GripMap.load(str(p))
+    assert time.perf_counter() - t0 < 1.0  # refused, not allocated and filled
+
+
+def test_grids_beyond_the_memory_budget_are_errors(oval):
+    with pytest.raises(ValueError, match="memory budget"):
+        GripMap.uniform(oval, 10**8, 4)
+    with pytest.raises(ValueError, match="too large for this grid"):
+        GripMap.random_field(oval, 200, 4, corr_length=1e300)
+
+
+# -- 2. panics never reach Python --------------------------------------------------------------
+
+
+TUM_COLUMNS = [
+    ("s_m", "s"), ("x_m", "x"), ("y_m", "y"), ("z_m", "z"), ("theta_rad", "theta"),
+    ("mu_rad", "mu"), ("phi_rad", "phi"), ("dtheta_radpm", "dtheta"), ("dmu_radpm", "dmu"),
+    ("dphi_radpm", "dphi"), ("w_tr_right_m", "w_right"), ("w_tr_left_m", "w_left"),
+    ("omega_x_radpm", "omega_x"), ("omega_y_radpm", "omega_y"), ("omega_z_radpm", "omega_z"),
+]  # fmt: skip
+
+
+def write_tum(path: Path, nodes: dict, scale: float = 1.0, edit=None) -> Path:
+    cols = {name: np.asarray(nodes[key], dtype=float) for name, key in TUM_COLUMNS}
+    if edit:
+        edit(cols)
+    rows = [",".join(name for name, _ in TUM_COLUMNS)]
+    for k in range(len(cols["s_m"])):
+        rows.append(",".join(repr(float(cols[name][k] * scale)) for name, _ in TUM_COLUMNS))
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_tum_files_with_absurd_numbers_are_refused_not_a_panic(tmp_path, oval):
+    nodes = oval.nodes()
+    ok = Track.from_file(str(write_tum(tmp_path / "ok.csv", nodes)))
+    assert abs(ok.length - oval.length) < 1e-6
+    # Every number × 1e150 used to load (2.5e153 m) and panic in the raceline OCP.
+    with pytest.raises(griprace.TrackError, match="implausible"):
+        Track.from_file(str(write_tum(tmp_path / "big.csv", nodes, 1e150)))
+    # A track of 2.5e-147 m gave a lap time of 0 s.
+    with pytest.raises(griprace.TrackError, match="implausible"):
+        Track.from_file(str(write_tum(tmp_path / "tiny.csv", nodes, 1e-150)))
+
+    def one_row(col: str):
+        def edit(c):
+            c[col][3] = 1e308
+
+        return edit
+
+    for col in ("x_m", "omega_z_radpm"):
+        p = write_tum(tmp_path / f"{col}.csv", nodes, edit=one_row(col))
+        with pytest.raises(griprace.TrackError, match=rf"{col}.csv:5: column {col}: value 1e\+308"):
+            Track.from_file(str(p))
+
+
+def test_internal_errors_are_griprace_errors():
+    assert issubclass(griprace.InternalError, griprace.GripRaceError)
+    assert issubclass(griprace.InternalError, RuntimeError)
+
+
+# -- 3. Ctrl-C stops long calls promptly -------------------------------------------------------
+
+
+def interrupt_after(code: str, delay: float) -> tuple[subprocess.CompletedProcess, float]:
+    """Runs `code` in a child, sends SIGINT after `delay` s; the child's result and how long it
+    took to end after the signal."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == "started"
+    time.sleep(delay)
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err), (
+        time.perf_counter() - t0
+    )
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        # A raceline solve of the oval on a fine grid (seconds).
+        "griprace.optimize_raceline(griprace.Track.builtin('lvms_oval'), ds=0.5, max_iter=100000)",
+        # A long scenario run.
+        "griprace.Scenario.load('lvms-outside-pass').run()",
+        # The g-g-g-v generation.
+        "griprace.generate_gg(n_alpha=400)",
+    ],
+)
+def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
+    # The child's SIGINT handler notes when Python saw the signal (the core polls every 20 ms)
+    # and raises KeyboardInterrupt; the call must return within 0.5 s of that.
+    code = f"""
+        import signal, sys, time, griprace
+        seen = []
+        def on_sigint(signum, frame):
+            seen.append(time.perf_counter())
+            raise KeyboardInterrupt
+        signal.signal(signal.SIGINT, on_sigint)
+        print("started", flush=True)
+        try:
+            {call}
+        except KeyboardInterrupt as e:
+            print("interrupted:", e, "after", time.perf_counter() - seen[0], flush=True)
+            sys.exit(130)
+        print("finished", flush=True)
+    """
+    r, took = interrupt_after(code, 1.0)
+    assert "PanicException" not in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert r.returncode == 130 and "interrupted" in r.stdout, (r.returncode, r.stdout, r.stderr)
+    stopped_after = float(r.stdout.split("after")[-1])
+    assert stopped_after < 0.5, r.stdout
+    assert took < 3.0, took  # the signal seen and the process gone, on a loaded machine too
+
+
+def test_a_call_after_an_interrupt_runs_normally():
+    code = """
+        import signal, threading, griprace
+        t = griprace.Track.builtin("lvms_oval")
+        threading.Timer(0.5, lambda: signal.raise_signal(signal.SIGINT)).start()
+        try:
+            griprace.optimize_raceline(t, ds=0.5, max_iter=100000)
+        except KeyboardInterrupt:
+            pass
+        r = griprace.optimize_raceline(t, ds=5.0)
+        print("ok", r["lap_time_s"] > 0)
+    """
+    r = run_py(code)
+    assert r.returncode == 0 and "ok True" in r.stdout, r.stderr
+
+
+# -- 4. atomic writes --------------------------------------------------------------------------
+
+
+def test_gripmap_save_replaces_the_file_atomically(tmp_path, oval):
+    p = tmp_path / "m.json"
+    GripMap.uniform(oval, 50, 4, theta=0.9).save(str(p))
+    before = p.read_bytes()
+    GripMap.uniform(oval, 50, 4, theta=0.8).save(str(p))
+    assert p.read_bytes() != before and GripMap.load(str(p)).theta_at(10.0, 0.0) == 0.8
+    assert [q.name for q in tmp_path.iterdir()] == ["m.json"]  # no temporary file left
+    assert oct(p.stat().st_mode & 0o777) == "0o644"
+
+
+# -- 6. bad input accepted or wrong results ----------------------------------------------------
+
+
+def test_the_seed_changes_the_start_and_vector_envs_differ():
+    env = gym.make("GripRace-v0", n_cars=1)
+    starts = {tuple(env.reset(seed=s)[0][:4].round(4)) for s in (0, 1, 3, 5, 12345)}
+    assert len(starts) == 5
+    a, _ = env.reset(seed=7)
+    b, _ = env.reset(seed=7)
+    assert np.array_equal(a, b)  # same seed, same start
+    envs = gym.make_vec("GripRace-v0", num_envs=4, n_cars=1)
+    obs, _ = envs.reset(seed=0)
+    assert len({tuple(o[:4].round(4)) for o in obs}) == 4
+    plain = gym.make("GripRace-v0", n_cars=1, start_jitter=[0.0, 0.0, 0.0])
+    assert np.array_equal(plain.reset(seed=0)[0], plain.reset(seed=1)[0])
+
+
+def test_theta_zero_is_not_a_valid_grip(oval):
+    with pytest.raises(ValueError, match=r"valid θ range \[0.05, 3\]"):
+        GripMap.uniform(oval, 50, 4, theta=0.0)
+
+
+LVMS = (BUILTIN / "scenarios" / "lvms-outside-pass.toml").read_text()
+
+
+def load_text(tmp_path: Path, text: str) -> Scenario:
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    return Scenario.load(str(p))
+
+
+def edited(old: str, new: str) -> str:
+    assert old in LVMS, old
+    return LVMS.replace(old, new, 1)
+
+
+def test_scenario_limits(tmp_path):
+    with pytest.raises(ValueError, match=r"dt = 1e-12 must lie in \[0.0001, 0.1\]"):
+        load_text(tmp_path, edited("duration = 10.0", "duration = 10.0\ndt = 1e-12"))
+    with pytest.raises(ValueError, match="pair"):
+        load_text(tmp_path, edited("turn = [1470.0, 2120.0]", "turn = [1470.0, 2120.0, 3.0]"))
+
+
+def test_two_cars_on_one_spot_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="overlaps"):
+        load_text(
+            tmp_path,
+            edited("start = { s = 1390.0, n = 6.5", "start = { s = 1345.0, n = 6.5"),
+        )
+
+
+def test_a_bad_belief_in_a_later_run_fails_at_load(tmp_path):
+    late = 'beliefs = { ego = { kind = "file", path = "absent.json" } }'
+    text = LVMS + f'\n[[run]]\nname = "late"\n{late}\n'
+    with pytest.raises(FileNotFoundError, match=r'run "late" belief of "ego"'):
+        load_text(tmp_path, text)
+
+
+def test_bench_rounds_zero_is_an_error(data_dir):
+    with pytest.raises(ValueError, match=r"rounds = 0 must lie in \[1, 100000\]"):
+        griprace.bench_planner(
+            griprace.Track.builtin("lvms_oval"), str(data_dir / "gg" / "dallaraAV21"), rounds=0
+        )
+
+
+def test_num_envs_must_be_whole_and_actions_real():
+    with pytest.raises(griprace.ConfigError, match="num_envs"):
+        gym.make_vec("GripRace-v0", num_envs=1.5, n_cars=1)
+    env = gym.make("GripRace-v0", n_cars=1)
+    env.reset(seed=0)
+    with pytest.raises(griprace.InvalidInputError, match="real numbers"):
+        env.step(np.array([0.1 + 1j, 0.2]))
+
+
+def test_two_threads_on_one_env_get_a_clear_error():
+    env = gym.make("GripRace-v0").unwrapped  # three cars, two planners: slow steps
+    env.reset(seed=0)
+    errors: list[BaseException] = []
+
+    def hammer() -> None:
+        try:
+            for _ in range(200):
+                env.step(np.array([0.0, 0.3]))
+        except BaseException as e:  # noqa: BLE001 - collected for the assertion
+            errors.append(e)
+
+    threads = [threading.Thread(target=hammer) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    busy = [e for e in errors if "in use by another thread" in str(e)]
+    assert busy and all(isinstance(e, griprace.InvalidInputError) for e in busy), errors
+
+
+def test_a_utf8_bom_does_not_change_the_format(tmp_path, oval):
+    p = tmp_path / "bom.csv"
+    xs = [100 * np.cos(a) for a in np.linspace(0, 2 * np.pi, 41)]
+    ys = [100 * np.sin(a) for a in np.linspace(0, 2 * np.pi, 41)]
+    rows = "\n".join(f"{x:.6f},{y:.6f},6,6" for x, y in zip(xs, ys, strict=True))
+    p.write_text("\ufeff# x_m,y_m,w_tr_right_m,w_tr_left_m\n" + rows + "\n", encoding="utf-8")
+    t = Track.from_file(str(p))
+    assert abs(t.length - 2 * np.pi * 100) < 5.0
+
+
+def test_a_shuffled_centre_line_is_refused(tmp_path):
+    xs = [100 * np.cos(a) for a in np.linspace(0, 2 * np.pi, 41)][:-1]
+    ys = [100 * np.sin(a) for a in np.linspace(0, 2 * np.pi, 41)][:-1]
+    order = list(range(40))
+    order[5], order[25] = order[25], order[5]
+    rows = "\n".join(f"{xs[i]:.6f},{ys[i]:.6f},6,6" for i in order)
+    p = tmp_path / "shuffled.csv"
+    p.write_text("# x_m,y_m,w_tr_right_m,w_tr_left_m\n" + rows + "\n")
+    with pytest.raises(griprace.TrackError, match="crosses itself"):
+        Track.from_file(str(p))
+
+
+def test_a_fifo_is_refused_not_read(tmp_path):
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(ValueError, match="not a regular file"):
+        Track.from_file(str(fifo))
