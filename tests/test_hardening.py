@@ -241,9 +241,11 @@ def test_the_seed_changes_the_start_and_vector_envs_differ():
     assert np.array_equal(plain.reset(seed=0)[0], plain.reset(seed=1)[0])
 
 
-def test_theta_zero_is_not_a_valid_grip(oval):
-    with pytest.raises(ValueError, match=r"valid θ range \[0.05, 3\]"):
-        GripMap.uniform(oval, 50, 4, theta=0.0)
+def test_theta_zero_cannot_be_driven_on():
+    # A map may hold θ = 0; a world's truth or belief may not (the reward was -inf).
+    for key in ("truth", "belief"):
+        with pytest.raises(ValueError, match=r"cannot drive below θ = 0.05"):
+            gym.make("GripRace-v0", n_cars=1, **{key: {"kind": "uniform", "theta": 0.0}})
 
 
 LVMS = (BUILTIN / "scenarios" / "lvms-outside-pass.toml").read_text()
@@ -346,3 +348,31 @@ def test_a_fifo_is_refused_not_read(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(ValueError, match="not a regular file"):
         Track.from_file(str(fifo))
+
+
+def test_interrupt_stops_long_calls_running_in_other_threads():
+    """What Ctrl-C does on the main thread, `griprace._core.interrupt()` does from any thread
+    (dataset collection with workers uses it): every running long call stops."""
+    from griprace._core import interrupt
+
+    caught: list[BaseException] = []
+
+    def long_run() -> None:
+        try:
+            Scenario.load("lvms-outside-pass").run()
+        except BaseException as e:  # noqa: BLE001 - collected for the assertion
+            caught.append(e)
+
+    threads = [threading.Thread(target=long_run) for _ in range(2)]
+    for t in threads:
+        t.start()
+    time.sleep(1.0)
+    t0 = time.perf_counter()
+    interrupt()
+    for t in threads:
+        t.join(timeout=30)
+    assert time.perf_counter() - t0 < 0.5
+    assert len(caught) == 2 and all(isinstance(e, KeyboardInterrupt) for e in caught), caught
+    assert "runs finished" in str(caught[0])
+    # The next call runs normally.
+    assert Scenario.load("lvms-outside-pass").run(["gripmap"])["runs"][0]["sim_time"] > 0

@@ -9,6 +9,7 @@ use pyo3::exceptions::{
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The `griprace.exceptions` classes, by kind (none when the package is not importable:
 /// `_core` used on its own; then the builtins are raised).
@@ -49,7 +50,11 @@ pub fn interruptible<T: Send>(
     what: &str,
     f: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
-    griprace_env_core::cancel::clear();
+    // The first of concurrent long calls clears an earlier interrupt; later ones keep a pending
+    // one (a Ctrl-C stops them all).
+    if ACTIVE.fetch_add(1, Ordering::SeqCst) == 0 {
+        griprace_env_core::cancel::clear();
+    }
     let out = std::thread::scope(|s| {
         let worker = s.spawn(move || {
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
@@ -63,7 +68,18 @@ pub fn interruptible<T: Send>(
         }
         worker.join().expect("the worker's panics are caught")
     });
+    ACTIVE.fetch_sub(1, Ordering::SeqCst);
     out.map_err(|p| panic_error(what, p))
+}
+
+/// Long calls running ([`interruptible`]).
+static ACTIVE: AtomicUsize = AtomicUsize::new(0);
+
+/// Asks every running long call to stop at its next check, as Ctrl-C does (for a Python thread
+/// pool whose workers run long calls: the main thread gets the KeyboardInterrupt).
+#[pyfunction]
+pub fn interrupt() {
+    griprace_env_core::cancel::request();
 }
 
 fn raise(kind: ErrorKind, msg: String) -> PyErr {

@@ -36,6 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(raceline::optimize_raceline, m)?)?;
     m.add_function(wrap_pyfunction!(planner::bench_planner, m)?)?;
     m.add_function(wrap_pyfunction!(learn::feature_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(errors::interrupt, m)?)?;
     m.add(
         "FEATURE_SCHEMA_VERSION",
         griprace_agents::learn::SCHEMA_VERSION,

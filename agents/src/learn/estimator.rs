@@ -27,7 +27,7 @@
 //! there for the lowered cells. The iterative refinement of a GripMap over test laps, automated.
 
 use griprace_env_core::error::{Error, Result};
-use griprace_env_core::gripmap::{Grid, GripMap, THETA_MIN};
+use griprace_env_core::gripmap::{Grid, GripMap, THETA_DRIVE_MIN};
 
 use super::{GripLearner, Sample};
 
@@ -101,7 +101,7 @@ impl EstimatorConfig {
         check("confidence", self.confidence, 0.0, 5.0, false)?;
         check("probe", self.probe, 0.0, 1.0, false)?;
         check("slide_reach", self.slide_reach, 0.0, 500.0, false)?;
-        check("theta_min", self.theta_min, THETA_MIN, 1.0, true)?;
+        check("theta_min", self.theta_min, THETA_DRIVE_MIN, 1.0, true)?;
         check("theta_max", self.theta_max, 1.0, 3.0, false)?;
         Ok(())
     }

@@ -890,6 +890,7 @@ pub fn optimize_with_report(
     opts: &RacelineOptions,
 ) -> Result<(Raceline, OcpReport)> {
     let t0 = Instant::now();
+    super::profile::check_grid(track, opts.ds)?;
     let (ocp, profile_start) = build(track, tables, gripmap, params, opts)?;
     let (nn, ds) = (ocp.nn, ocp.ds);
     let start_violation = ocp.max_violation(&ocp.x0);

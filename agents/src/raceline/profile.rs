@@ -42,12 +42,31 @@ const MAX_PASSES: usize = 40;
 /// Node arc lengths of the raceline grid: `s_k = k·L/N`, `N = ceil(L/ds)` (at least 3), no
 /// closing node. Empty when `ds` is not finite and positive. The OCP uses the same grid.
 pub fn grid(track: &Track, ds: f64) -> Vec<f64> {
-    if !(ds.is_finite() && ds > 0.0) {
+    if check_grid(track, ds).is_err() {
         return Vec::new();
     }
     let l = track.length();
     let n = ((l / ds).ceil() as usize).max(3);
     (0..n).map(|k| k as f64 * l / n as f64).collect()
+}
+
+/// The most nodes of a raceline grid (a 100 km lap at 0.1 m).
+pub const MAX_NODES: usize = 1_000_000;
+
+/// Checks that `ds` is finite, > 0 and gives at most [`MAX_NODES`] nodes on `track` (before
+/// anything is allocated by it).
+pub fn check_grid(track: &Track, ds: f64) -> Result<()> {
+    if !(ds.is_finite() && ds > 0.0) {
+        return Err(Error::invalid(format!("raceline ds = {ds} must be finite and > 0 m")));
+    }
+    let n = (track.length() / ds).ceil();
+    if n > MAX_NODES as f64 {
+        return Err(Error::invalid(format!(
+            "raceline ds = {ds} m gives {n:.0} nodes on a {:.0} m track, more than {MAX_NODES}",
+            track.length()
+        )));
+    }
+    Ok(())
 }
 
 /// d f/ds at node k of a periodic uniform grid of step h: the fourth-order central difference
@@ -180,6 +199,7 @@ pub fn speed_profile(
 ) -> Result<Raceline> {
     let t0 = Instant::now();
     opts.validate()?;
+    check_grid(track, opts.ds)?;
     let v_max = opts.v_max.unwrap_or(params.chassis.v_max);
     if !(v_max.is_finite() && v_max > V_FLOOR) {
         return Err(Error::invalid(format!(

@@ -302,6 +302,11 @@ class EnvOptions(TypedDict, total=False):
     seed: int
     #: "rolling" or "grid". Default: ``"rolling"``.
     start: StartKind
+    #: Start perturbation drawn from the reset's seed, half-ranges: along s [m], across [m] and of
+    #: the start speed [m/s] (2.5, 0.5, 2): each reset seed starts the cars elsewhere, and vector
+    #: sub-environments (seeds ``seed + k``) start differently. Zeros: the plain grid or rolling
+    #: start. Default: ``[2.5, 0.5, 2.0]``.
+    start_jitter: list[float]
     #: Speed of a rolling start [m/s]. Default: ``40.0``.
     start_speed: float
     #: End-speed range of the ``target`` actions [m/s]. Default: ``[20.0, 95.0]``.

@@ -30,6 +30,7 @@ __all__ = [
     "optimize_raceline",
     "bench_planner",
     "feature_columns",
+    "interrupt",
     "FEATURE_SCHEMA_VERSION",
     "THETA_MIN",
     "THETA_MAX",
@@ -122,6 +123,11 @@ def optimize_raceline(
     ``fixed_path``), ``iterations``, ``solve_time_s``, ``max_violation``; writes the reference
     CSV to ``out`` when given. A failed or infeasible solve raises ``ValueError``. ``verbose``
     (0…12) prints the solver's iteration log."""
+
+def interrupt() -> None:
+    """Asks every running long call (scenario runs, sessions, the raceline solve, the g-g-g-v
+    generation, the planner benchmark) to stop at its next check, as Ctrl-C on the main thread
+    does; they raise ``KeyboardInterrupt``. For thread pools whose workers run long calls."""
 
 def bench_planner(
     track: Track,

@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from ._core import FEATURE_SCHEMA_VERSION, ScenarioCore, feature_columns
+from ._core import FEATURE_SCHEMA_VERSION, ScenarioCore, feature_columns, interrupt
 from ._io import atomic_open
 
 __all__ = [
@@ -179,11 +179,33 @@ def collect(
         s, _, n = job
         return cores[s].learn(n, record_features=True)
 
-    if workers > 1:
-        with ThreadPoolExecutor(max_workers=int(workers)) as pool:
-            outs = list(pool.map(one, jobs))
-    else:
-        outs = [one(j) for j in jobs]
+    outs: list[dict[str, Any]] = []
+    try:
+        if workers > 1:
+            pool = ThreadPoolExecutor(max_workers=int(workers))
+            try:
+                futures = [pool.submit(one, j) for j in jobs]
+                outs = [f.result() for f in futures]
+            except KeyboardInterrupt:
+                # Ctrl-C reaches this thread only: stop the sessions running in the workers.
+                interrupt()
+                pool.shutdown(cancel_futures=True)
+                outs = [
+                    f.result()
+                    for f in futures
+                    if f.done() and not f.cancelled() and f.exception() is None
+                ]
+                raise
+            finally:
+                pool.shutdown()
+        else:
+            for j in jobs:
+                outs.append(one(j))
+    except KeyboardInterrupt as e:
+        raise KeyboardInterrupt(
+            f"{e or 'interrupted'} ({len(outs)} of {len(jobs)} sessions had finished; "
+            "nothing is returned)"
+        ) from None
     parts: dict[str, list[np.ndarray]] = {c[0]: [] for c in COLUMNS + EXTRA_COLUMNS}
     for (s, k, _), out in zip(jobs, outs, strict=True):
         f = out["features"]

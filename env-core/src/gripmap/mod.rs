@@ -50,9 +50,12 @@ use crate::error::{Error, Result};
 use crate::track::Track;
 use index::Indexer;
 
-/// Smallest valid θ (inclusive): 5 % of the nominal grip, below wet ice. θ = 0 (no grip at all)
-/// cannot be driven on: every tyre utilisation on it is infinite.
-pub const THETA_MIN: f64 = 0.05;
+/// Smallest valid θ (inclusive).
+pub const THETA_MIN: f64 = 0.0;
+/// Smallest θ a world drives on (5 % of the nominal grip, below wet ice): a map with less
+/// somewhere is refused as a world's truth or a car's belief, since every tyre utilisation
+/// there would be infinite (θ = 0: no grip at all). Maps themselves may hold [`THETA_MIN`].
+pub const THETA_DRIVE_MIN: f64 = 0.05;
 /// Largest valid θ (inclusive).
 pub const THETA_MAX: f64 = 3.0;
 
@@ -272,6 +275,22 @@ impl GripMap {
     /// Recomputes the cached bounds of channel 0 (after the values changed).
     pub(crate) fn update_bounds(&mut self) {
         self.bounds0 = self.min_max(0).unwrap_or((f64::NAN, f64::NAN));
+    }
+
+    /// Checks that every channel's θ is at least [`THETA_DRIVE_MIN`] (a world's truth, a car's
+    /// belief); the error names the channel and its smallest value.
+    pub fn check_drivable(&self) -> Result<()> {
+        for (c, name) in self.channels.iter().enumerate() {
+            if let Some((lo, _)) = self.min_max(c)
+                && lo < THETA_DRIVE_MIN
+            {
+                return Err(Error::invalid(format!(
+                    "channel {name:?} has θ = {lo} somewhere: a car cannot drive below θ = \
+                     {THETA_DRIVE_MIN} (every utilisation there would be infinite)"
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Smallest and largest θ of channel 0, in O(1) (cached).

@@ -348,7 +348,8 @@ impl Track {
         // Plausibility (module `plausible`): coordinates, widths and rates bounded.
         for (k, col) in nodes.columns().iter().enumerate() {
             let (limit, unit) = match COLUMNS[k] {
-                "x_m" | "y_m" | "z_m" | "s_m" => (plausible::MAX_COORD_M, "m"),
+                "x_m" | "y_m" | "z_m" => (plausible::MAX_COORD_M, "m"),
+                "s_m" => (plausible::MAX_NODE_LENGTH_M, "m"),
                 "w_tr_left_m" | "w_tr_right_m" => (plausible::MAX_HALF_WIDTH_M, "m"),
                 c if c.ends_with("_radpm") => (plausible::MAX_RATE_RAD_M, "rad/m"),
                 _ => continue,
@@ -435,13 +436,13 @@ impl Track {
             *v -= s0;
         }
         let length = nodes.s[last];
-        if !(plausible::MIN_LENGTH_M..=plausible::MAX_LENGTH_M).contains(&length) {
+        if !(plausible::MIN_LENGTH_M..=plausible::MAX_NODE_LENGTH_M).contains(&length) {
             return Err(err(
                 Some(last),
                 format!(
-                    "lap length {length} m is implausible (expected {} m to {} m)",
+                    "lap length {length} m is implausible (expected {} m to {:e} m)",
                     plausible::MIN_LENGTH_M,
-                    plausible::MAX_LENGTH_M
+                    plausible::MAX_NODE_LENGTH_M
                 ),
             ));
         }

@@ -4,13 +4,17 @@
 //! resampling per metre, a grid per cell); and the reference line may not cross itself, except
 //! over or under a bridge.
 
-/// Largest lap length [m]: the longest circuits raced are about 25 km (the Nürburgring's
-/// combined layout); 100 km leaves room for test loops.
+/// Largest lap length of a track that is resampled from a centre line or built from segments
+/// [m] (racetrack-database files, procedural TOML: a node per metre or so): the longest
+/// circuits raced are about 25 km (the Nürburgring's combined layout); 100 km leaves room.
 pub const MAX_LENGTH_M: f64 = 100_000.0;
+/// Largest lap length of a track given node by node [m] (TUM files, `Track::circle`: their
+/// size is the file's; 10⁸ m admits the test "planes", circles of 10⁶ m radius).
+pub const MAX_NODE_LENGTH_M: f64 = 1.0e8;
 /// Smallest lap length [m].
 pub const MIN_LENGTH_M: f64 = 10.0;
-/// Largest absolute coordinate [m] (a local metric frame; 1000 km from its origin).
-pub const MAX_COORD_M: f64 = 1.0e6;
+/// Largest absolute coordinate [m] (a local metric frame; 10 000 km from its origin).
+pub const MAX_COORD_M: f64 = 1.0e7;
 /// Largest distance from the reference line to an edge [m].
 pub const MAX_HALF_WIDTH_M: f64 = 200.0;
 /// Largest rotation rate of the ribbon frame about any axis [rad/m] (a 1 m radius).
@@ -116,9 +120,9 @@ mod tests {
     fn a_circle_is_simple_and_a_figure_eight_crosses_unless_bridged() {
         let (x, y, z) = circle(200);
         assert_eq!(self_crossing(&x, &y, &z), None);
-        // A figure eight: x = sin 2a, y = sin a, crossing at the origin.
+        // A figure eight: x = sin 2a, y = sin a, crossing at the origin (between nodes).
         let n = 400;
-        let a = |k: usize| std::f64::consts::TAU * k as f64 / n as f64;
+        let a = |k: usize| std::f64::consts::TAU * (k as f64 + 0.5) / n as f64;
         let x: Vec<f64> = (0..=n).map(|k| 100.0 * (2.0 * a(k)).sin()).collect();
         let y: Vec<f64> = (0..=n).map(|k| 100.0 * a(k).sin()).collect();
         assert!(self_crossing(&x, &y, &vec![0.0; n + 1]).is_some());

@@ -220,9 +220,13 @@ impl World {
             return Err(Error::invalid("a world needs at least one car"));
         }
         truth.check_track(&track)?;
+        truth
+            .check_drivable()
+            .map_err(|e| e.context("the ground-truth map"))?;
         for (i, c) in cars.iter().enumerate() {
             if let Some(b) = &c.belief {
                 b.check_track(&track)
+                    .and_then(|_| b.check_drivable())
                     .map_err(|e| e.context(format!("car {i}: belief map")))?;
             }
         }
@@ -464,7 +468,8 @@ impl World {
     /// Replaces car `i`'s belief map while the world runs (an online grip estimate); the next
     /// step and every planner reading [`belief`](Self::belief) see the new map. `None`: the car
     /// believes the truth. Returns the new [`belief_version`](Self::belief_version). Errors
-    /// (nothing changes): no car `i`, a map for a track of another length.
+    /// (nothing changes): no car `i`, a map for a track of another length, a map with θ below
+    /// [`THETA_DRIVE_MIN`](crate::gripmap::THETA_DRIVE_MIN).
     pub fn set_belief(&mut self, i: usize, belief: Option<Arc<GripMap>>) -> Result<u64> {
         if i >= self.slots.len() {
             return Err(Error::invalid(format!(
@@ -474,6 +479,7 @@ impl World {
         }
         if let Some(b) = &belief {
             b.check_track(&self.track)
+                .and_then(|_| b.check_drivable())
                 .map_err(|e| e.context(format!("car {i}: belief map")))?;
         }
         let slot = &mut self.slots[i];
