@@ -13,13 +13,15 @@ import textwrap
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import griprace
-from griprace import GripMap, Scenario, Track
+from griprace import GripMap, Track
+from griprace.scenario import Scenario
 
 BUILTIN = Path(__file__).resolve().parent.parent / "tracks"
 
@@ -41,7 +43,7 @@ def test_a_racetrack_database_csv_with_huge_coordinates_is_refused(tmp_path):
     p.write_text(
         "# x_m,y_m,w_tr_right_m,w_tr_left_m\n0,0,5,5\n1e9,0,5,5\n1e9,1e9,5,5\n0,1e9,5,5\n0,0,5,5\n"
     )
-    with pytest.raises(griprace.TrackError, match=r"huge.csv:3: column x_m: value 1000000000"):
+    with pytest.raises(griprace.TrackError, match=r"huge.csv:3: column x_m: value 1e9"):
         Track.from_file(str(p))
 
 
@@ -82,7 +84,7 @@ def test_grids_beyond_the_memory_budget_are_errors(oval):
     with pytest.raises(ValueError, match="memory budget"):
         GripMap.uniform(oval, 10**8, 4)
     with pytest.raises(ValueError, match="too large for this grid"):
-        GripMap.random_field(oval, 200, 4, corr_length=1e300)
+        GripMap.random_field(oval, 200, 4, corr_length=1e300, seed=1)
 
 
 # -- 2. panics never reach Python --------------------------------------------------------------
@@ -97,7 +99,7 @@ TUM_COLUMNS = [
 
 
 def write_tum(path: Path, nodes: dict, scale: float = 1.0, edit=None) -> Path:
-    cols = {name: np.asarray(nodes[key], dtype=float) for name, key in TUM_COLUMNS}
+    cols = {name: np.array(nodes[key], dtype=float) for name, key in TUM_COLUMNS}  # copies
     if edit:
         edit(cols)
     rows = [",".join(name for name, _ in TUM_COLUMNS)]
@@ -126,7 +128,9 @@ def test_tum_files_with_absurd_numbers_are_refused_not_a_panic(tmp_path, oval):
 
     for col in ("x_m", "omega_z_radpm"):
         p = write_tum(tmp_path / f"{col}.csv", nodes, edit=one_row(col))
-        with pytest.raises(griprace.TrackError, match=rf"{col}.csv:5: column {col}: value 1e\+308"):
+        with pytest.raises(
+            griprace.TrackError, match=rf"{col}.csv:5: column {col}: value 1e308 is implausible"
+        ):
             Track.from_file(str(p))
 
 
@@ -161,10 +165,11 @@ def interrupt_after(code: str, delay: float) -> tuple[subprocess.CompletedProces
 @pytest.mark.parametrize(
     "call",
     [
-        # A raceline solve of the oval on a fine grid (seconds).
-        "griprace.optimize_raceline(griprace.Track.builtin('lvms_oval'), ds=0.5, max_iter=100000)",
+        # A raceline solve of the oval. The solver checks once per iteration (tens of ms at
+        # ds = 4 m); its own set-up, ordering and symbolic factorisation, is not interruptible.
+        "griprace.optimize_raceline(griprace.Track.builtin('lvms_oval'), ds=4.0, tol=1e-14)",
         # A long scenario run.
-        "griprace.Scenario.load('lvms-outside-pass').run()",
+        "griprace.scenario.Scenario.load('lvms-outside-pass').run()",
         # The g-g-g-v generation.
         "griprace.generate_gg(n_alpha=400)",
     ],
@@ -173,7 +178,7 @@ def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
     # The child's SIGINT handler notes when Python saw the signal (the core polls every 20 ms)
     # and raises KeyboardInterrupt; the call must return within 0.5 s of that.
     code = f"""
-        import signal, sys, time, griprace
+        import signal, sys, time, griprace, griprace.scenario
         seen = []
         def on_sigint(signum, frame):
             seen.append(time.perf_counter())
@@ -187,7 +192,7 @@ def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
             sys.exit(130)
         print("finished", flush=True)
     """
-    r, took = interrupt_after(code, 1.0)
+    r, took = interrupt_after(code, 1.5)
     assert "PanicException" not in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert r.returncode == 130 and "interrupted" in r.stdout, (r.returncode, r.stdout, r.stderr)
     stopped_after = float(r.stdout.split("after")[-1])
@@ -199,9 +204,9 @@ def test_a_call_after_an_interrupt_runs_normally():
     code = """
         import signal, threading, griprace
         t = griprace.Track.builtin("lvms_oval")
-        threading.Timer(0.5, lambda: signal.raise_signal(signal.SIGINT)).start()
+        threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT)).start()
         try:
-            griprace.optimize_raceline(t, ds=0.5, max_iter=100000)
+            griprace.optimize_raceline(t, ds=4.0, tol=1e-14)
         except KeyboardInterrupt:
             pass
         r = griprace.optimize_raceline(t, ds=5.0)
@@ -219,7 +224,7 @@ def test_gripmap_save_replaces_the_file_atomically(tmp_path, oval):
     GripMap.uniform(oval, 50, 4, theta=0.9).save(str(p))
     before = p.read_bytes()
     GripMap.uniform(oval, 50, 4, theta=0.8).save(str(p))
-    assert p.read_bytes() != before and GripMap.load(str(p)).theta_at(10.0, 0.0) == 0.8
+    assert p.read_bytes() != before and GripMap.load(str(p)).lookup(10.0, 0.0) == 0.8
     assert [q.name for q in tmp_path.iterdir()] == ["m.json"]  # no temporary file left
     assert oct(p.stat().st_mode & 0o777) == "0o644"
 
@@ -243,9 +248,10 @@ def test_the_seed_changes_the_start_and_vector_envs_differ():
 
 def test_theta_zero_cannot_be_driven_on():
     # A map may hold θ = 0; a world's truth or belief may not (the reward was -inf).
+    zero: Any = {"kind": "uniform", "theta": 0.0}
     for key in ("truth", "belief"):
         with pytest.raises(ValueError, match=r"cannot drive below θ = 0.05"):
-            gym.make("GripRace-v0", n_cars=1, **{key: {"kind": "uniform", "theta": 0.0}})
+            gym.make("GripRace-v0", n_cars=1, **{key: zero})
 
 
 LVMS = (BUILTIN / "scenarios" / "lvms-outside-pass.toml").read_text()
@@ -263,7 +269,7 @@ def edited(old: str, new: str) -> str:
 
 
 def test_scenario_limits(tmp_path):
-    with pytest.raises(ValueError, match=r"dt = 1e-12 must lie in \[0.0001, 0.1\]"):
+    with pytest.raises(ValueError, match=r"dt = 0\.0+1 must lie in \[0.0001, 0.1\]"):
         load_text(tmp_path, edited("duration = 10.0", "duration = 10.0\ndt = 1e-12"))
     with pytest.raises(ValueError, match="pair"):
         load_text(tmp_path, edited("turn = [1470.0, 2120.0]", "turn = [1470.0, 2120.0, 3.0]"))
@@ -293,7 +299,7 @@ def test_bench_rounds_zero_is_an_error(data_dir):
 
 def test_num_envs_must_be_whole_and_actions_real():
     with pytest.raises(griprace.ConfigError, match="num_envs"):
-        gym.make_vec("GripRace-v0", num_envs=1.5, n_cars=1)
+        gym.make_vec("GripRace-v0", num_envs=1.5, n_cars=1)  # type: ignore[arg-type]
     env = gym.make("GripRace-v0", n_cars=1)
     env.reset(seed=0)
     with pytest.raises(griprace.InvalidInputError, match="real numbers"):
@@ -346,7 +352,7 @@ def test_a_shuffled_centre_line_is_refused(tmp_path):
 def test_a_fifo_is_refused_not_read(tmp_path):
     fifo = tmp_path / "pipe.csv"
     os.mkfifo(fifo)
-    with pytest.raises(ValueError, match="not a regular file"):
+    with pytest.raises(OSError, match="not a regular file"):
         Track.from_file(str(fifo))
 
 

@@ -56,9 +56,7 @@ pub fn interruptible<T: Send>(
         griprace_env_core::cancel::clear();
     }
     let out = std::thread::scope(|s| {
-        let worker = s.spawn(move || {
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-        });
+        let worker = s.spawn(move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)));
         while !worker.is_finished() {
             py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
             if py.check_signals().is_err() {

@@ -110,26 +110,26 @@ pub fn generate_gg<'py>(
     };
     let (ours, tables, cmp) =
         interruptible(py, "generate_gg", || -> griprace_env_core::Result<_> {
-                let ours = generate(&params, &opts)?;
-                let tables = ours.to_tables()?;
-                let cmp = match &reference {
-                    Some(r) => {
-                        let flat: Vec<f64> = (0..r.v().len())
-                            .flat_map(|iv| {
-                                (0..r.g().len()).flat_map(move |ig| {
-                                    (0..r.alpha().len()).map(move |ia| r.rho_at(iv, ig, ia))
-                                })
+            let ours = generate(&params, &opts)?;
+            let tables = ours.to_tables()?;
+            let cmp = match &reference {
+                Some(r) => {
+                    let flat: Vec<f64> = (0..r.v().len())
+                        .flat_map(|iv| {
+                            (0..r.g().len()).flat_map(move |ig| {
+                                (0..r.alpha().len()).map(move |ia| r.rho_at(iv, ig, ia))
                             })
-                            .collect();
-                        Some(compare(&ours, &flat)?)
-                    }
-                    None => None,
-                };
-                if let Some(dir) = &out_dir {
-                    tables.save_npy_dir(dir)?;
+                        })
+                        .collect();
+                    Some(compare(&ours, &flat)?)
                 }
-                Ok((ours, tables, cmp))
-            })?
+                None => None,
+            };
+            if let Some(dir) = &out_dir {
+                tables.save_npy_dir(dir)?;
+            }
+            Ok((ours, tables, cmp))
+        })?
         .py()?;
     let d = tables_dict(py, &tables)?;
     d.set_item("failed", ours.failed)?;

@@ -32,31 +32,24 @@ pub fn bench_planner<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let tr = track.inner.clone();
     let res = interruptible(
-                py,
-                "bench_planner",
-                || -> griprace_env_core::Result<bench::PlannerBench> {
-                    let tables = GgTables::load_dir(&gg)?;
-                    let line = match &raceline {
-                        Some(p) => Raceline::load_csv(p)?,
-                        None => {
-                            let opts = RacelineOptions::default();
-                            let n0 = vec![0.0; raceline::profile::grid(&tr, opts.ds).len()];
-                            let lk = GgLookup::new(&tables, opts.gg_margin, Edge::Clamp)?;
-                            raceline::speed_profile(
-                                &tr,
-                                &lk,
-                                None,
-                                &VehicleParams::av21(),
-                                &n0,
-                                &opts,
-                            )?
-                        }
-                    };
-                    let lk = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
-                    bench::run(&tr, &line, lk, PlannerConfig::default(), rounds, per_round)
-                },
-            )?
-        .py()?;
+        py,
+        "bench_planner",
+        || -> griprace_env_core::Result<bench::PlannerBench> {
+            let tables = GgTables::load_dir(&gg)?;
+            let line = match &raceline {
+                Some(p) => Raceline::load_csv(p)?,
+                None => {
+                    let opts = RacelineOptions::default();
+                    let n0 = vec![0.0; raceline::profile::grid(&tr, opts.ds).len()];
+                    let lk = GgLookup::new(&tables, opts.gg_margin, Edge::Clamp)?;
+                    raceline::speed_profile(&tr, &lk, None, &VehicleParams::av21(), &n0, &opts)?
+                }
+            };
+            let lk = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
+            bench::run(&tr, &line, lk, PlannerConfig::default(), rounds, per_round)
+        },
+    )?
+    .py()?;
     let d = PyDict::new(py);
     d.set_item("cycle_ms_with_gripmap", res.cycle_ms_with_gripmap)?;
     d.set_item("cycle_ms_without_gripmap", res.cycle_ms_without_gripmap)?;

@@ -109,22 +109,22 @@ pub fn optimize_raceline<'py>(
         }
     };
     let line = interruptible(
-                py,
-                "optimize_raceline",
-                || -> griprace_env_core::Result<Raceline> {
-                    let line = match &path {
-                        Some(n) => {
-                            let lk = GgLookup::new(&tables, opts.gg_margin, Edge::Clamp)?;
-                            raceline::speed_profile(&tr, &lk, gm.as_deref(), &params, n, &opts)?
-                        }
-                        None => raceline::optimize(&tr, &tables, gm.as_deref(), &params, &opts)?,
-                    };
-                    if let Some(p) = &out {
-                        line.save_csv(p)?;
-                    }
-                    Ok(line)
-                },
-            )?
-        .py()?;
+        py,
+        "optimize_raceline",
+        || -> griprace_env_core::Result<Raceline> {
+            let line = match &path {
+                Some(n) => {
+                    let lk = GgLookup::new(&tables, opts.gg_margin, Edge::Clamp)?;
+                    raceline::speed_profile(&tr, &lk, gm.as_deref(), &params, n, &opts)?
+                }
+                None => raceline::optimize(&tr, &tables, gm.as_deref(), &params, &opts)?,
+            };
+            if let Some(p) = &out {
+                line.save_csv(p)?;
+            }
+            Ok(line)
+        },
+    )?
+    .py()?;
     raceline_dict(py, &line)
 }

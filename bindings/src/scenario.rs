@@ -14,7 +14,7 @@ use griprace_agents::scenario::{
 };
 
 use crate::driver::{Failure, policy};
-use crate::errors::{Progress, PyResultExt, config_error, guard, interruptible, value_error};
+use crate::errors::{Progress, PyResultExt, config_error, interruptible, value_error};
 use crate::gripmap::PyGripMap;
 use crate::learn;
 use crate::track::PyTrack;
@@ -34,9 +34,8 @@ fn select(sc: Scenario, variant: Option<&str>) -> PyResult<Scenario> {
 }
 
 fn prepare(py: Python<'_>, sc: Scenario, paths: Paths) -> PyResult<PyScenario> {
-    let p = py
-        .detach(|| guard("ScenarioCore", || Prepared::new(sc, &paths, None)))?
-        .py()?;
+    // Interruptible: the first scenario of a process generates the AV21's g-g-g-v tables.
+    let p = interruptible(py, "ScenarioCore", || Prepared::new(sc, &paths, None))?.py()?;
     Ok(PyScenario {
         inner: Arc::new(p),
         paths,

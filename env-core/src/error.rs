@@ -265,10 +265,12 @@ pub fn read_bytes(path: &std::path::Path) -> Result<Vec<u8>> {
 fn check_input(path: &std::path::Path) -> Result<()> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path.display(), e))?;
     if !meta.is_file() {
-        return Err(Error::invalid(format!(
-            "{}: not a regular file (a directory, FIFO or device cannot be read as input)",
-            path.display()
-        )));
+        return Err(Error::io(
+            path.display(),
+            std::io::Error::other(
+                "not a regular file (a directory, FIFO or device cannot be read as input)",
+            ),
+        ));
     }
     if meta.len() > MAX_INPUT_BYTES {
         return Err(Error::invalid(format!(

@@ -57,7 +57,9 @@ pub const MAX_NODES: usize = 1_000_000;
 /// anything is allocated by it).
 pub fn check_grid(track: &Track, ds: f64) -> Result<()> {
     if !(ds.is_finite() && ds > 0.0) {
-        return Err(Error::invalid(format!("raceline ds = {ds} must be finite and > 0 m")));
+        return Err(Error::invalid(format!(
+            "raceline ds = {ds} must be finite and > 0 m"
+        )));
     }
     let n = (track.length() / ds).ceil();
     if n > MAX_NODES as f64 {
@@ -283,6 +285,7 @@ pub fn speed_profile(
     // (2)+(3) forward and backward passes around the closed lap until periodic.
     let mut passes = 0;
     loop {
+        griprace_env_core::cancel::check("the speed profile")?;
         let mut change: f64 = 0.0;
         for i in 0..nn {
             let k = (k0 + i) % nn;

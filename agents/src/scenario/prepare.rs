@@ -145,7 +145,9 @@ impl Prepared {
         // run and the car, not when its run starts after the others have finished.
         for rd in &prepared.scenario.runs {
             for c in &prepared.scenario.cars {
-                prepared.belief_in(rd, c)?;
+                prepared
+                    .belief_in(rd, c)
+                    .map_err(|e| e.context(format!("run {:?} belief of {:?}", rd.name, c.name)))?;
             }
         }
         Ok(prepared)

@@ -251,10 +251,11 @@ pub struct MetricsDef {
 fn exact_pair<'de, D: serde::Deserializer<'de>>(
     d: D,
 ) -> std::result::Result<Option<(f64, f64)>, D::Error> {
-    let v: Vec<f64> = Deserialize::deserialize(d)?;
-    match v[..] {
-        [a, b] => Ok(Some((a, b))),
-        _ => Err(serde::de::Error::invalid_length(
+    let v: Option<Vec<f64>> = Deserialize::deserialize(d)?;
+    match v.as_deref() {
+        None => Ok(None),
+        Some(&[a, b]) => Ok(Some((a, b))),
+        Some(v) => Err(serde::de::Error::invalid_length(
             v.len(),
             &"a pair [s_in, s_out]",
         )),

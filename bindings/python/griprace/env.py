@@ -422,6 +422,8 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
         return obs[0], self.core.info(0)
 
     def step(self, action: ActArray) -> tuple[ObsArray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if isinstance(action, np.ndarray) and action.dtype.kind not in "biuf":
+            raise InvalidInputError(f"action must be real numbers, got dtype {action.dtype}")
         try:
             out = self.core.step1(action)  # shape, NaN and range checks are the core's
         except RuntimeError as e:

@@ -26,24 +26,22 @@ pub use utilisation::{utilisation_diamond, utilisation_polar};
 use std::sync::{Arc, OnceLock};
 
 /// The g-g-g-v tables generated once per process for the embedded AV21 (a 9 × 8 × 72 grid,
-/// ≈ 0.8 s on two cores).
+/// ≈ 0.8 s on two cores). Only a success is kept: an interrupted generation
+/// ([`crate::cancel`]) is tried again by the next call.
 pub fn av21_tables() -> crate::Result<Arc<GgTables>> {
     use crate::vehicle::{G, VehicleParams};
     use generate::{GenerateOptions, generate, linspace};
-    static TABLES: OnceLock<std::result::Result<Arc<GgTables>, String>> = OnceLock::new();
-    TABLES
-        .get_or_init(|| {
-            let opts = GenerateOptions {
-                v: linspace(10.0, 90.0, 9),
-                g: linspace(0.5 * G, 3.5 * G, 8),
-                n_alpha: 72,
-                ..GenerateOptions::default()
-            };
-            generate(&VehicleParams::av21(), &opts)
-                .and_then(|t| t.to_tables())
-                .map(Arc::new)
-                .map_err(|e| e.to_string())
-        })
-        .clone()
-        .map_err(crate::Error::invalid)
+    static TABLES: OnceLock<Arc<GgTables>> = OnceLock::new();
+    if let Some(t) = TABLES.get() {
+        return Ok(t.clone());
+    }
+    let opts = GenerateOptions {
+        v: linspace(10.0, 90.0, 9),
+        g: linspace(0.5 * G, 3.5 * G, 8),
+        n_alpha: 72,
+        ..GenerateOptions::default()
+    };
+    let t = Arc::new(generate(&VehicleParams::av21(), &opts)?.to_tables()?);
+    // Two threads may both have generated them: the first one's are kept (the same numbers).
+    Ok(TABLES.get_or_init(|| t).clone())
 }

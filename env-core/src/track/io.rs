@@ -375,7 +375,7 @@ pub fn parse_racetrack_db(text: &str, path: &str, name: &str) -> Result<Track> {
                     path,
                     t.lines[r],
                     format!(
-                        "column {col}: value {v} is implausible (expected |value| ≤ {:e} m)",
+                        "column {col}: value {v:e} is implausible (expected |value| ≤ {:e} m)",
                         plausible::MAX_COORD_M
                     ),
                 ));

@@ -358,7 +358,7 @@ impl Track {
                 return Err(err(
                     Some(r),
                     format!(
-                        "column {}: value {} is implausible (expected |value| ≤ {limit:e} {unit})",
+                        "column {}: value {:e} is implausible (expected |value| ≤ {limit:e} {unit})",
                         COLUMNS[k], col[r]
                     ),
                 ));

@@ -140,7 +140,11 @@ fn the_crash_corpus_is_refused() {
             continue;
         };
         assert!(refused, "{name} was accepted");
-        assert!(t0.elapsed().as_secs_f64() < 2.0, "{name} took {:?}", t0.elapsed());
+        assert!(
+            t0.elapsed().as_secs_f64() < 2.0,
+            "{name} took {:?}",
+            t0.elapsed()
+        );
         seen += 1;
     }
     assert!(seen >= 5, "only {seen} corpus files in {}", dir.display());
