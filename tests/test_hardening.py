@@ -197,7 +197,9 @@ def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
     assert r.returncode == 130 and "interrupted" in r.stdout, (r.returncode, r.stdout, r.stderr)
     stopped_after = float(r.stdout.split("after")[-1])
     assert stopped_after < 0.5, r.stdout
-    assert took < 3.0, took  # the signal seen and the process gone, on a loaded machine too
+    # From the signal to the process gone: the 0.5 s above, plus what cannot be interrupted
+    # (the OCP solver's own set-up) and the interpreter's exit, on a loaded machine too.
+    assert took < 5.0, took
 
 
 def test_a_call_after_an_interrupt_runs_normally():

@@ -404,3 +404,54 @@ impl WorldRenderer {
         }
     }
 }
+
+/// The race-loop observer of pictures: a [`WorldRenderer`] frame every `every` steps (the
+/// time in the HUD), kept in memory up to `max_frames` (later frames are counted, not kept),
+/// for a video or a figure of any run on the loop (a scenario run's extra observers, say).
+#[derive(Debug, Clone)]
+pub struct FrameObserver {
+    renderer: WorldRenderer,
+    every: u64,
+    step: u64,
+    max_frames: usize,
+    /// The frames, in order.
+    pub frames: Vec<Image>,
+    /// Frames due but not kept (beyond `max_frames`).
+    pub dropped: usize,
+}
+
+impl FrameObserver {
+    /// Frames of `renderer` every `every` (≥ 1) steps, at most `max_frames` kept.
+    pub fn new(renderer: WorldRenderer, every: usize, max_frames: usize) -> Result<FrameObserver> {
+        if every == 0 {
+            return Err(Error::invalid("FrameObserver every must be ≥ 1 step"));
+        }
+        Ok(FrameObserver {
+            renderer,
+            every: every as u64,
+            step: 0,
+            max_frames,
+            frames: Vec::new(),
+            dropped: 0,
+        })
+    }
+}
+
+impl<D> crate::race_loop::Observer<D> for FrameObserver {
+    fn on_step(
+        &mut self,
+        step: &crate::race_loop::StepView<'_, D>,
+    ) -> Result<crate::race_loop::Flow> {
+        self.step += 1;
+        if self.step.is_multiple_of(self.every) {
+            if self.frames.len() < self.max_frames {
+                let hud = [format!("t = {:.2} s", step.world.time())];
+                let img = self.renderer.frame(step.world, &[], &hud)?;
+                self.frames.push(img);
+            } else {
+                self.dropped += 1;
+            }
+        }
+        Ok(crate::race_loop::Flow::Continue)
+    }
+}

@@ -452,3 +452,29 @@ fn frame_time() {
         }
     );
 }
+
+/// The frame observer on the race loop: a frame every 5 steps, the cars moving between them,
+/// and the ones beyond `max_frames` counted, not kept.
+#[test]
+fn the_frame_observer_records_a_run() {
+    use griprace_env_core::race_loop::{Held, Observer, RaceLoop};
+    use griprace_env_core::render::world::FrameObserver;
+
+    let mut w = world();
+    let r = renderer(&w);
+    let mut frames = FrameObserver::new(r, 5, 3).unwrap();
+    let mut drivers = vec![Held(Command::Accel { ax: 1.0, ay: 0.0 }); 3];
+    let mut obs: Vec<&mut dyn Observer<Held>> = vec![&mut frames];
+    RaceLoop::new()
+        .run(&mut w, &mut drivers, &mut obs, 20)
+        .unwrap();
+    assert_eq!(frames.frames.len(), 3);
+    assert_eq!(frames.dropped, 1);
+    let (a, b) = (&frames.frames[0], &frames.frames[2]);
+    assert_eq!((a.width, a.height), (600, 450));
+    assert!(
+        !diff(&a.rgb, &b.rgb, a.width).is_empty(),
+        "the cars moved between frames"
+    );
+    assert!(FrameObserver::new(renderer(&w), 0, 3).is_err());
+}
