@@ -6,6 +6,9 @@ feature set, so a feature that only the test build turns on (through a dev-depen
 compile that crate, and every crate above it, a second time. bindings/Cargo.toml pins those
 features (the cargo-hakari "workspace-hack" pattern); this script fails, naming the crate and the
 features, when a dependency change brings a new difference. Reads `cargo tree`; compiles nothing.
+A heuristic: `cargo tree` does not tell host (build-script, proc-macro) units from target ones,
+so the features of a crate are compared as the union over both; a difference only between a
+host and a target copy goes unnoticed (one such crate, raw-cpuid, is still built twice).
 
 Usage: python3 scripts/check_feature_pins.py
 """
