@@ -168,6 +168,25 @@ def test_check_env_with_render_modes(monkeypatch):
     env.close()
 
 
+def test_check_env_passes_without_pygame(tmp_path):
+    # A plain `pip install .` has no pygame: `human` is not listed, so check_env (which makes
+    # the env in every listed render mode) passes.
+    out = _subprocess(
+        """
+        import sys, warnings
+        sys.modules["pygame"] = None  # as if the human extra were not installed
+        import gymnasium, griprace
+        from gymnasium.utils.env_checker import check_env
+        env = gymnasium.make("GripRace-v0", n_cars=1)
+        assert env.unwrapped.metadata["render_modes"] == ["rgb_array"]
+        check_env(env.unwrapped)
+        print("ok")
+        """,
+        cwd=tmp_path,
+    )
+    assert out.strip().endswith("ok")
+
+
 def test_make_with_module_prefix_without_import(tmp_path):
     out = _subprocess(
         """

@@ -167,6 +167,7 @@ Two keywords are not core options: ``render_mode`` and the frame size ``render_w
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import sys
@@ -194,8 +195,12 @@ ObsArray = npt.NDArray[np.float32]
 ActArray = npt.NDArray[np.float32]
 Frame = npt.NDArray[np.uint8]
 
-#: Render modes of every GripRace env.
-RENDER_MODES: list[str] = ["rgb_array", "human"]
+#: Render modes of every GripRace env: ``human`` only where pygame (the ``human`` extra) can be
+#: imported, so that Gymnasium's ``check_env``, which makes the env in every listed mode, passes
+#: on a plain ``pip install``.
+RENDER_MODES: list[str] = ["rgb_array"] + (
+    ["human"] if importlib.util.find_spec("pygame") is not None else []
+)
 #: Default frame size of ``render()`` [px].
 RENDER_WIDTH, RENDER_HEIGHT = 600, 450
 
