@@ -50,6 +50,7 @@ lint:
 lint-rust:
 	cargo fmt --all --check
 	$(PYTHON) scripts/check_feature_pins.py
+	$(PYTHON) scripts/check_dev_profile.py
 	cargo clippy --workspace --all-targets --target-dir target/clippy -- -D warnings
 
 PY_SOURCES := bindings/python tests scripts _griprace_autoreg.py
