@@ -8,7 +8,7 @@ dependency change brought a new proc macro, which would be optimised for nothing
 file names a crate that is not in the graph (cargo only warns about those). Reads `cargo tree`
 and `cargo metadata`; compiles nothing.
 
-Usage: python3 scripts/check_dev_profile.py
+Usage: python3 scripts/check_dev_profile.py (Python 3.11+: tomllib)
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 
