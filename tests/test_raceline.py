@@ -178,7 +178,7 @@ def test_cli_raceline_ocp_with_gripmap(gg_dir, tmp_path):
     assert abs(table[-1, 9] - summary["lap_time_s"]) < 1e-5
 
 
-def test_cli_raceline_from_a_scenario(tmp_path):
+def test_cli_raceline_from_a_scenario(tmp_path, capsys):
     """`griprace raceline --scenario`: the scenario's track, the ego's belief in the chosen run,
     its [raceline] options and the embedded AV21 tables; the lap time is the scenario's own
     offline lap time for that run, and bad combinations are usage errors (exit 2)."""
@@ -210,14 +210,15 @@ def test_cli_raceline_from_a_scenario(tmp_path):
     )
     scenario = offline.run(["gripmap"])["runs"][0]
     assert summary["lap_time_s"] == pytest.approx(scenario["offline_lap_time_s"], rel=1e-9)
+    # the usage errors in-process (the same main() as above, without a new interpreter each)
+    from griprace import cli
+
+    scenario_args = ["raceline", "--scenario", "yas-lap"]
     for bad, needle in (
-        ([*args, "--belief", "psychic"], "psychic"),
-        ([*args, "ring"], "come from the scenario"),
-        (
-            [sys.executable, "-m", "griprace.cli", "raceline", "ring", "--belief", "x"],
-            "need --scenario",
-        ),
-        ([sys.executable, "-m", "griprace.cli", "raceline"], "give a track"),
+        ([*scenario_args, "--belief", "psychic"], "psychic"),
+        ([*scenario_args, "ring"], "come from the scenario"),
+        (["raceline", "ring", "--belief", "x"], "need --scenario"),
+        (["raceline"], "give a track"),
     ):
-        proc = subprocess.run(bad, capture_output=True, text=True)
-        assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
+        assert cli.main(bad) == 2, bad
+        assert needle in capsys.readouterr().err, bad

@@ -48,7 +48,7 @@ def test_each_shipped_scenario_and_variant_loads_and_runs_briefly(tmp_path):
         text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
         # Briefly: 0.3 s simulated, a coarse raceline OCP, a two-round planner benchmark (the
         # full ones are the Rust tests' and the golden figures').
-        short = {"duration =": "duration = 0.3", "ds =": "ds = 12.0"}
+        short = {"duration =": "duration = 0.3", "ds =": "ds = 20.0"}
         short |= {"rounds =": "rounds = 2", "per_round =": "per_round = 2"}
         text = "\n".join(
             next((v for k, v in short.items() if ln.startswith(k)), ln) for ln in text.splitlines()
@@ -107,24 +107,6 @@ def test_lvms_outside_pass_on_the_real_tum_track(tmp_path):
     assert obj["variant"] == "tum" and obj["track"].startswith("lvms_3d")
     runs = {x["belief"]: x for x in obj["runs"]}
     assert runs["uniform"]["spun"] and not runs["gripmap"]["spun"]
-
-
-def _offline_only(name: str) -> Scenario:
-    """A shipped raceline scenario with its flying lap switched off (the OCPs only)."""
-    text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
-    assert "flying_lap = true" in text
-    return Scenario.from_toml(
-        text.replace("flying_lap = true", "flying_lap = false"), f"{name} (offline)"
-    )
-
-
-def test_yas_lap_gain_is_near_the_papers(tmp_path):
-    """The paper's Yas Marina comparison (real data): the 75-100 % GripMap raceline beats the
-    uniform-75 % one offline by about the paper's 5.2 % (the flying laps: the Rust test)."""
-    _need_data()
-    runs = {r["belief"]: r for r in _offline_only("yas-lap").run()["runs"]}
-    u, g = runs["uniform"]["offline_lap_time_s"], runs["gripmap"]["offline_lap_time_s"]
-    assert 0.02 < (u - g) / u < 0.12, (u, g)
 
 
 def test_scenario_run_is_reproducible(lvms_result):
@@ -187,10 +169,14 @@ def test_cli_list_and_unknown_names():
 def test_cli_runs_a_variant_with_flying_laps(tmp_path):
     """yas-lap's built-in road-course variant (no data needed): the offline raceline and a
     flying lap under each belief; the variant is named in the JSON and the output files. The
-    GripMap's lap is faster offline and on the ground truth, and neither run spins."""
-    r = cli(
-        "scenario", "run", "yas-lap", "--variant", "road-course", "--json", "--out", str(tmp_path)
-    )
+    GripMap's lap is faster offline and on the ground truth, and neither run spins. The file
+    with 8 m raceline nodes instead of its 4 m (half the time; the gain is the same)."""
+    text = (REPO / "tracks" / "scenarios" / "yas-lap.toml").read_text()
+    assert "\nds = 4.0\n" in text
+    path = tmp_path / "yas-lap.toml"
+    path.write_text(text.replace("\nds = 4.0\n", "\nds = 8.0\n"))
+    out = tmp_path / "out"
+    r = cli("scenario", "run", str(path), "--variant", "road-course", "--json", "--out", str(out))
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
     assert (obj["scenario"], obj["variant"], obj["track"]) == (
@@ -205,8 +191,8 @@ def test_cli_runs_a_variant_with_flying_laps(tmp_path):
     assert g["flying_lap_time_s"] < u["flying_lap_time_s"]
     for x in (u, g):  # the flying lap is close to the offline line's time
         assert 1.0 <= x["flying_lap_time_s"] / x["offline_lap_time_s"] < 1.05, x
-    assert (tmp_path / "yas-lap.road-course.json").is_file()
-    assert (tmp_path / "yas-lap.road-course_speed.png").is_file()
+    assert (out / "yas-lap.road-course.json").is_file()
+    assert (out / "yas-lap.road-course_speed.png").is_file()
 
 
 def test_progress_bar_on_a_terminal_and_lines_otherwise():

@@ -123,7 +123,7 @@ the reset seed moves each car's slot a little (``start_jitter``).
 The opponents plan every ``opponent_period`` seconds (0.1) with the sampling planner, whose
 options ``opponent_planner`` (a dict) can override. ``gg`` is a directory of g-g-g-v tables
 (``.npy``, as ``griprace gg --out`` writes them) used by the planners and the racing line;
-``None`` (the default) generates a coarse AV21 table once per process (about a second).
+``None`` (the default) uses the embedded AV21 tables (a 9 × 8 × 72 grid from our generator).
 
 The grip. ``truth`` is the GripMap the tyres feel, ``belief`` the one every car believes
 (``None``, the default: the cars know the truth). Both are map specs, dicts with a ``kind``:

@@ -25,23 +25,37 @@ pub use utilisation::{utilisation_diamond, utilisation_polar};
 
 use std::sync::{Arc, OnceLock};
 
-/// The g-g-g-v tables generated once per process for the embedded AV21 (a 9 × 8 × 72 grid,
-/// ≈ 0.8 s on two cores). Only a success is kept: an interrupted generation
-/// ([`crate::cancel`]) is tried again by the next call.
+/// Where [`av21_tables`]' bytes live, from the repository root (written by
+/// `cargo run -p griprace-env-core --example av21_tables -- --write`).
+pub const AV21_TABLES_PATH: &str = "env-core/src/gg/av21.ggt";
+
+/// The embedded AV21's g-g-g-v tables (a 9 × 8 × 72 grid): the output of [`generate_av21`],
+/// stored in the crate ([`GgTables::to_le_bytes`], 41 KB) so that no process spends the
+/// generation's seconds on them; decoded once per process. A test checks them against the
+/// generator bit for bit.
 pub fn av21_tables() -> crate::Result<Arc<GgTables>> {
-    use crate::vehicle::{G, VehicleParams};
-    use generate::{GenerateOptions, generate, linspace};
     static TABLES: OnceLock<Arc<GgTables>> = OnceLock::new();
     if let Some(t) = TABLES.get() {
         return Ok(t.clone());
     }
+    let t = Arc::new(GgTables::from_le_bytes(
+        include_bytes!("av21.ggt"),
+        AV21_TABLES_PATH,
+    )?);
+    Ok(TABLES.get_or_init(|| t).clone())
+}
+
+/// Generates the embedded AV21's tables from [`crate::vehicle::VehicleParams::av21`]: speeds
+/// 10–90 m/s (9), g̃ 0.5–3.5 g (8), 72 directions; about a second on two cores. Interruptible
+/// ([`crate::cancel`]).
+pub fn generate_av21() -> crate::Result<GgTables> {
+    use crate::vehicle::{G, VehicleParams};
+    use generate::{GenerateOptions, generate, linspace};
     let opts = GenerateOptions {
         v: linspace(10.0, 90.0, 9),
         g: linspace(0.5 * G, 3.5 * G, 8),
         n_alpha: 72,
         ..GenerateOptions::default()
     };
-    let t = Arc::new(generate(&VehicleParams::av21(), &opts)?.to_tables()?);
-    // Two threads may both have generated them: the first one's are kept (the same numbers).
-    Ok(TABLES.get_or_init(|| t).clone())
+    generate(&VehicleParams::av21(), &opts)?.to_tables()
 }

@@ -65,6 +65,9 @@ pub struct GgTables {
     pub(crate) p: Vec<f64>,
 }
 
+/// The first bytes of [`GgTables::to_le_bytes`]'s format.
+const PACKED_MAGIC: &[u8] = b"GGT1";
+
 /// Relative drop below the running envelope that marks an a_x,max value as a failed fit.
 pub const REPAIR_DROP: f64 = 0.5;
 /// Smallest change [m/s²] that [`GgTables::repair`] applies and reports.
@@ -354,6 +357,73 @@ impl GgTables {
             }
         }
         out
+    }
+
+    /// The tables as one little-endian byte string: the magic `GGT1`, the axis lengths
+    /// `nv, ng, na` as `u64`, then `v, g, alpha, rho, ax_max, ax_min, ay_max, p` as `f64`
+    /// (row-major, as in [`GgTables::from_raw`]). Exact: [`GgTables::from_le_bytes`] gives the
+    /// same tables bit for bit. The format of the embedded AV21 tables ([`super::av21_tables`]).
+    pub fn to_le_bytes(&self) -> Vec<u8> {
+        let parts = [
+            &self.v,
+            &self.g,
+            &self.alpha,
+            &self.rho,
+            &self.ax_max,
+            &self.ax_min,
+            &self.ay_max,
+            &self.p,
+        ];
+        let values: usize = parts.iter().map(|x| x.len()).sum();
+        let mut out = Vec::with_capacity(PACKED_MAGIC.len() + 24 + 8 * values);
+        out.extend_from_slice(PACKED_MAGIC);
+        for n in [self.v.len(), self.g.len(), self.alpha.len()] {
+            out.extend_from_slice(&(n as u64).to_le_bytes());
+        }
+        for x in parts.into_iter().flatten() {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+        out
+    }
+
+    /// Reads [`GgTables::to_le_bytes`]'s format and validates the tables as
+    /// [`GgTables::from_raw`] does; `name` (a file, say) heads the errors.
+    pub fn from_le_bytes(bytes: &[u8], name: &str) -> Result<GgTables> {
+        let bad = |what: String| Error::parse(name, 0, what);
+        let rest = bytes
+            .strip_prefix(PACKED_MAGIC)
+            .ok_or_else(|| bad("not a GripRace g-g-g-v table (no GGT1 header)".into()))?;
+        if rest.len() < 24 {
+            return Err(bad(format!("{} header bytes, expected 24", rest.len())));
+        }
+        let (head, body) = rest.split_at(24);
+        let mut dims = head
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap_or_default()));
+        let mut dim = || usize::try_from(dims.next().unwrap_or(0)).unwrap_or(usize::MAX);
+        let (nv, ng, na) = (dim(), dim(), dim());
+        let overflow = || bad(format!("axis lengths {nv} × {ng} × {na} overflow"));
+        let cells = nv.checked_mul(ng).ok_or_else(overflow)?;
+        let points = cells.checked_mul(na).ok_or_else(overflow)?;
+        let lens = [nv, ng, na, points, cells, cells, cells, cells];
+        let total = lens
+            .iter()
+            .try_fold(0usize, |acc, &n| acc.checked_add(n))
+            .and_then(|n| n.checked_mul(8))
+            .ok_or_else(overflow)?;
+        if body.len() != total {
+            return Err(bad(format!(
+                "{} data bytes, expected {total} for {nv} × {ng} × {na} tables",
+                body.len()
+            )));
+        }
+        let mut values = body
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default()));
+        let mut take = |n: usize| values.by_ref().take(n).collect::<Vec<f64>>();
+        let [v, g, alpha, rho, ax_max, ax_min, ay_max, p] = lens.map(&mut take);
+        GgTables::from_raw(v, g, alpha, rho, ax_max, ax_min, ay_max, p)
+            .map_err(|e| Error::parse(name, 0, e))
     }
 
     /// Writes the eight files of [`FILES`] into `dir` (created if missing) as NPY v1.0,

@@ -3,8 +3,8 @@
 use std::f64::consts::FRAC_PI_2;
 
 use griprace_env_core::gg::{
-    Edge, GgLookup, GgTables, Limits, apparent_accelerations, npy, utilisation_diamond,
-    utilisation_polar,
+    AV21_TABLES_PATH, Edge, GgLookup, GgTables, Limits, apparent_accelerations, av21_tables,
+    generate_av21, npy, utilisation_diamond, utilisation_polar,
 };
 use proptest::prelude::*;
 
@@ -221,6 +221,50 @@ fn save_load_round_trip_bit_exact() {
         );
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The AV21 tables in the crate are what the generator gives today, bit for bit (else:
+/// `cargo run --release -p griprace-env-core --example av21_tables -- --write`).
+#[test]
+fn the_embedded_av21_tables_are_the_generators_output() {
+    let embedded = av21_tables().unwrap();
+    let generated = generate_av21().unwrap();
+    assert!(
+        *embedded == generated && embedded.to_le_bytes() == generated.to_le_bytes(),
+        "{AV21_TABLES_PATH} is stale: run `cargo run --release -p griprace-env-core --example \
+         av21_tables -- --write`"
+    );
+    assert_eq!(
+        (
+            embedded.v().len(),
+            embedded.g().len(),
+            embedded.alpha().len()
+        ),
+        (9, 8, 72)
+    );
+}
+
+/// The packed format round-trips exactly; a damaged one is an error naming what is wrong.
+#[test]
+fn packed_tables_round_trip_and_reject_damage() {
+    let t = av21_tables().unwrap();
+    let bytes = t.to_le_bytes();
+    assert_eq!(GgTables::from_le_bytes(&bytes, "t.ggt").unwrap(), *t);
+    let err = |b: &[u8]| GgTables::from_le_bytes(b, "t.ggt").unwrap_err().to_string();
+    assert!(err(b"NOPE").contains("no GGT1 header"), "{}", err(b"NOPE"));
+    assert!(err(&bytes[..10]).contains("header bytes"));
+    let short = err(&bytes[..bytes.len() - 8]);
+    assert!(
+        short.contains("t.ggt") && short.contains("data bytes"),
+        "{short}"
+    );
+    let mut huge = bytes.clone();
+    huge[4..12].copy_from_slice(&u64::MAX.to_le_bytes());
+    assert!(err(&huge).contains("overflow"), "{}", err(&huge));
+    let mut nan = bytes.clone();
+    let at = nan.len() - 8; // the last exponent p
+    nan[at..].copy_from_slice(&f64::NAN.to_le_bytes());
+    assert!(err(&nan).contains("gg_exponent"), "{}", err(&nan));
 }
 
 #[test]
