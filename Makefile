@@ -33,9 +33,15 @@ test: install-dev
 	wait $$rust; rc=$$?; echo "== cargo test --workspace (exit $$rc)"; \
 	cat $(VENV)/logs/cargo-test.log; [ $$py -eq 0 ] && [ $$rc -eq 0 ]
 
-## The editable install with the test extras (what `make test` runs on; a no-op when current).
-install-dev: $(PY)
+## The editable install with the test extras (what `make test` runs on). A no-op while the stamp
+## file is newer than every tracked file it builds from (`make -B install-dev` forces it).
+INSTALL_INPUTS := pyproject.toml Cargo.toml Cargo.lock \
+	$(shell git ls-files env-core agents bindings 2>/dev/null)
+install-dev: $(VENV)/.install-dev.stamp
+
+$(VENV)/.install-dev.stamp: $(PY) $(INSTALL_INPUTS)
 	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[test,human]'
+	@touch $@
 
 ## Formatting and clippy on every crate and target, ruff (lint and format) and mypy on the
 ## Python side. The two halves run side by side (the Python half is mostly pip downloads and one
@@ -69,4 +75,4 @@ lint-python: $(PY)
 	$(PY) -m mypy --cache-dir $(VENV)/mypy-cache
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) .venv-lint out
