@@ -15,6 +15,7 @@ mod common;
 mod agent;
 mod control;
 mod env;
+mod fuzz_scenario;
 mod learn;
 mod planner;
 mod planner_poly;

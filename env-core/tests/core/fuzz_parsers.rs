@@ -10,6 +10,8 @@ use griprace_env_core::gripmap::{Grid, GripMap};
 use griprace_env_core::track::{builtin, io, procedural};
 use proptest::prelude::*;
 
+use crate::common::fuzz::{edits, mutate};
+
 /// The repository's fuzz corpus.
 fn corpus() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/fuzz-corpus")
@@ -36,49 +38,6 @@ fn map_json() -> String {
     GripMap::uniform(Grid::for_track(&t, 40, 2, None).unwrap(), 0.9)
         .unwrap()
         .to_json()
-}
-
-/// `text` with `edits` applied: (position fraction, replacement) pairs.
-fn mutate(text: &str, edits: &[(f64, String)]) -> String {
-    let mut s = text.to_string();
-    for (at, rep) in edits {
-        let mut i = ((s.len() as f64) * at) as usize;
-        while i > 0 && !s.is_char_boundary(i) {
-            i -= 1;
-        }
-        let mut j = (i + rep.len().max(1)).min(s.len());
-        while j < s.len() && !s.is_char_boundary(j) {
-            j += 1;
-        }
-        s.replace_range(i..j, rep);
-    }
-    s
-}
-
-/// Replacement snippets: numbers at the edges of what f64 and usize hold, separators, junk.
-fn snippet() -> impl Strategy<Value = String> {
-    prop_oneof![
-        Just("1e308".to_string()),
-        Just("-1e308".to_string()),
-        Just("1e-320".to_string()),
-        Just("NaN".to_string()),
-        Just("inf".to_string()),
-        Just("0".to_string()),
-        Just("-0".to_string()),
-        Just("134217728".to_string()),
-        Just("18446744073709551615".to_string()),
-        Just(",".to_string()),
-        Just("\n".to_string()),
-        Just("\"".to_string()),
-        Just("[".to_string()),
-        Just("]".to_string()),
-        Just("\u{feff}".to_string()),
-        "[ -~]{0,12}",
-    ]
-}
-
-fn edits() -> impl Strategy<Value = Vec<(f64, String)>> {
-    prop::collection::vec((0.0..1.0f64, snippet()), 1..6)
 }
 
 proptest! {

@@ -1,8 +1,10 @@
 //! Shared fixtures of the integration tests: the real test data (its folder, the data tracks
 //! loaded once per run, the shipped g-g-g-v tables), constant-friction g-g-g-v look-ups
-//! (`shared`, which the benchmarks include too) and small worlds (`world`).
+//! (`shared`, which the benchmarks include too), small worlds (`world`) and the parser fuzz
+//! tests' input mutation (`fuzz`).
 #![allow(dead_code)]
 
+pub mod fuzz;
 mod shared;
 mod world;
 
