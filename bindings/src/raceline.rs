@@ -84,7 +84,8 @@ pub fn optimize_raceline<'py>(
     };
     let tables = match &gg {
         Some(dir) => Arc::new(guard("optimize_raceline", || GgTables::load_dir(dir))?.py()?),
-        None => interruptible(py, "optimize_raceline", griprace_agents::env::av21_tables)?.py()?,
+        // The embedded tables are decoded, not generated: no worker thread needed.
+        None => guard("optimize_raceline", griprace_agents::env::av21_tables)?.py()?,
     };
     let tr = track.inner.clone();
     let gm = gripmap.map(|g| g.inner.clone());
