@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip --disable-pip-version-check
 
-.PHONY: demo test install-dev lint lint-rust lint-python venv clean
+.PHONY: demo test install-dev python-deps lint lint-rust lint-python venv clean
 
 ## The project's virtual environment (created once).
 $(PY):
@@ -39,8 +39,21 @@ INSTALL_INPUTS := pyproject.toml Cargo.toml Cargo.lock \
 	$(shell git ls-files env-core agents bindings 2>/dev/null)
 install-dev: $(VENV)/.install-dev.stamp
 
-$(VENV)/.install-dev.stamp: $(PY) $(INSTALL_INPUTS)
+$(VENV)/.install-dev.stamp: $(VENV)/.python-deps.stamp $(INSTALL_INPUTS)
 	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[test,human]'
+	@touch $@
+
+## The package's Python dependencies with its test and human extras (ruff and mypy pinned in the
+## test extra), read from pyproject.toml: what `make lint-python` needs, and all `install-dev`
+## needs besides the extension itself. Kept apart so that CI installs them while cargo builds.
+python-deps: $(VENV)/.python-deps.stamp
+
+$(VENV)/.python-deps.stamp: $(PY) pyproject.toml
+	$(PIP) install -q 'tomli>=2; python_version < "3.11"'
+	$(PY) -c 'import sys; t = __import__("tomllib" if sys.version_info >= (3, 11) else "tomli"); \
+		p = t.load(open("pyproject.toml", "rb"))["project"]; x = p["optional-dependencies"]; \
+		print(*p["dependencies"], *x["test"], *x["human"], sep="\n")' > $(VENV)/requirements.txt
+	$(PIP) install -q -r $(VENV)/requirements.txt
 	@touch $@
 
 ## Formatting and clippy on every crate and target, ruff (lint and format) and mypy on the
@@ -61,15 +74,9 @@ lint-rust:
 
 PY_SOURCES := bindings/python tests scripts _griprace_autoreg.py
 
-## The Python lint needs no build: the venv gets the package's dependencies and its test and
-## human extras (ruff and mypy pinned in the test extra), read from pyproject.toml, so mypy sees
-## the same third-party types as the installed package; mypy reads _core.pyi, not the module.
-lint-python: $(PY)
-	$(PIP) install -q 'tomli>=2; python_version < "3.11"'
-	$(PY) -c 'import sys; t = __import__("tomllib" if sys.version_info >= (3, 11) else "tomli"); \
-		p = t.load(open("pyproject.toml", "rb"))["project"]; x = p["optional-dependencies"]; \
-		print(*p["dependencies"], *x["test"], *x["human"], sep="\n")' > $(VENV)/lint-requirements.txt
-	$(PIP) install -q -r $(VENV)/lint-requirements.txt
+## The Python lint needs no build, only the dependencies (so that mypy sees the same
+## third-party types as the installed package); mypy reads _core.pyi, not the module.
+lint-python: $(VENV)/.python-deps.stamp
 	$(VENV)/bin/ruff check $(PY_SOURCES)
 	$(VENV)/bin/ruff format --check $(PY_SOURCES)
 	$(PY) -m mypy --cache-dir $(VENV)/mypy-cache
