@@ -275,14 +275,12 @@ impl SingleTrackTracker {
         };
         let sx_max = peak(self.k.u_star_x, ts[0].x.b, ts[1].x.b).min(0.5);
         let sy_max = peak(self.k.u_star_y, ts[0].y.b, ts[1].y.b).min(0.5);
-        let force = |sx: f64, sy: f64| {
-            let (f0, f1) = (ts[0].forces(sx, sy), ts[1].forces(sx, sy));
-            (f0.fx + f1.fx, f0.fy + f1.fy)
-        };
+        // Each search needs one component of the axle force: computed alone (bit for bit the
+        // component of `forces`), half the tyre's transcendental calls.
         let (mut sx, mut sy) = (0.0, 0.0);
         for _ in 0..3 {
-            sy = bisect(|y| force(sx, y).1, fy, sy_max);
-            sx = bisect(|x| force(x, sy).0, fx, sx_max);
+            sy = bisect(|y| ts[0].force_y(sx, y) + ts[1].force_y(sx, y), fy, sy_max);
+            sx = bisect(|x| ts[0].force_x(x, sy) + ts[1].force_x(x, sy), fx, sx_max);
         }
         (sx, sy, sy.abs() >= sy_max)
     }

@@ -1297,7 +1297,7 @@ fn quasi_steady_sx(ts: &TireState, req: f64, sy: f64, u: f64, v_sigma: f64) -> f
     }
     let peak = ts.x.peak_slip().min(1.0);
     let lim = if req > 0.0 { peak } else { -peak };
-    let f_lim = ts.forces(lim, sy).fx;
+    let f_lim = ts.force_x(lim, sy);
     if req.abs() >= f_lim.abs() {
         return if req > 0.0 {
             3.0 * peak
@@ -1308,7 +1308,7 @@ fn quasi_steady_sx(ts: &TireState, req: f64, sy: f64, u: f64, v_sigma: f64) -> f
     let (mut lo, mut hi) = if req > 0.0 { (0.0, lim) } else { (lim, 0.0) };
     for _ in 0..30 {
         let mid = 0.5 * (lo + hi);
-        if ts.forces(mid, sy).fx < req {
+        if ts.force_x(mid, sy) < req {
             lo = mid;
         } else {
             hi = mid;

@@ -169,20 +169,36 @@ impl TireState {
     /// `σ_y = tan α/(1+κ)`.
     #[inline]
     pub fn forces(&self, sx: f64, sy: f64) -> TireForces {
+        TireForces {
+            fx: self.force_x(sx, sy),
+            fy: self.force_y(sx, sy),
+        }
+    }
+
+    /// The longitudinal force of [`forces`](Self::forces) alone, bit for bit the same: half the
+    /// transcendental calls, for the slip searches that need one component.
+    #[inline]
+    pub fn force_x(&self, sx: f64, sy: f64) -> f64 {
+        self.component(sx, sy, sx, &self.x)
+    }
+
+    /// The lateral force of [`forces`](Self::forces) alone, bit for bit the same.
+    #[inline]
+    pub fn force_y(&self, sx: f64, sy: f64) -> f64 {
+        self.component(sx, sy, sy, &self.y)
+    }
+
+    /// `σ_axis / σ · F_z · μ · shape(σ)` with σ = |(σ_x, σ_y)| (linear below σ = 1e-12).
+    #[inline]
+    fn component(&self, sx: f64, sy: f64, s_axis: f64, axis: &Axis) -> f64 {
         if self.fz <= LIFTED_LOAD_N {
-            return TireForces::default();
+            return 0.0;
         }
         let s = (sx * sx + sy * sy).sqrt();
         if s < 1e-12 {
-            return TireForces {
-                fx: self.x.k * sx,
-                fy: self.y.k * sy,
-            };
+            return axis.k * s_axis;
         }
-        TireForces {
-            fx: sx / s * self.fz * self.x.mu * self.x.shape(s, self.floor),
-            fy: sy / s * self.fz * self.y.mu * self.y.shape(s, self.floor),
-        }
+        s_axis / s * self.fz * axis.mu * axis.shape(s, self.floor)
     }
 
     /// Forces at practical slips κ and α (tan-α slip): `σ_x = κ/(1+κ)`, `σ_y = tan α/(1+κ)`.
@@ -263,6 +279,28 @@ mod tests {
         assert!((t8.fy_pure(t8.y.peak_slip()) - 3461.2).abs() < 0.1);
         assert_eq!(t8.y.k, t.y.k);
         assert!((at(0.5).forces_kappa_alpha(0.0, 0.05).fy - 2162.99).abs() < 0.1);
+    }
+
+    /// Each component alone is the component of the pair, bit for bit, at slips of both signs,
+    /// near zero, past the peak with the floor on, and on a lifted wheel.
+    #[test]
+    fn single_components_are_the_pairs_bit_for_bit() {
+        let p = VehicleParams::av21().tire;
+        let mut floored = p.state(3114.0, 0.9, 0.8);
+        floored.floor = 0.6;
+        let states = [at(1.0), at(0.7), floored, p.state(0.5, 1.0, 1.0)];
+        let slips = [
+            0.0, 1e-13, -3e-13, 0.004, -0.02, 0.0623, 0.1016, -0.3, 0.5, 2.0,
+        ];
+        for ts in &states {
+            for &sx in &slips {
+                for &sy in &slips {
+                    let f = ts.forces(sx, sy);
+                    assert_eq!(ts.force_x(sx, sy).to_bits(), f.fx.to_bits(), "{sx} {sy}");
+                    assert_eq!(ts.force_y(sx, sy).to_bits(), f.fy.to_bits(), "{sx} {sy}");
+                }
+            }
+        }
     }
 
     #[test]
