@@ -2,10 +2,10 @@
 //! threads), compares ρ and the diamonds with the shipped AV21 tables, and measures a
 //! single-threaded baseline on one V row in the same run.
 //!
-//! `cargo bench -p griprace-env-core --bench gg_generate`
+//! `cargo bench -p griprace-env-core --bench core -- gg_generate`
 //! (`GG_N_HALF=…` overrides the rays per half diagram.)
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -23,7 +23,8 @@ fn data_dir() -> Option<PathBuf> {
     dir.join(common::shared::AV21_GG).is_dir().then_some(dir)
 }
 
-fn main() {
+/// Runs this benchmark (see the module docs).
+pub fn run() {
     // Ignore the harness's own arguments (`--bench`).
     let Some(dir) = data_dir() else {
         eprintln!("SKIPPED: shipped gg tables not found (set GRIPRACE_DATA)");

@@ -2,7 +2,7 @@
 //! kiddo k-d tree over the centres of the Cartesian cells covering the track).
 //!
 //! 40 000 random (s, n) points on a 2.41 km oval (the paper: 1000 candidates × 40 points).
-//! Run: `cargo bench -p griprace-env-core --bench gripmap_lookup`.
+//! Run: `cargo bench -p griprace-env-core --bench core -- gripmap_lookup`.
 
 use std::f64::consts::PI;
 use std::hint::black_box;
@@ -148,7 +148,8 @@ fn ns_per_point(reps: usize, mut f: impl FnMut()) -> f64 {
     t[reps / 2]
 }
 
-fn main() {
+/// Runs this benchmark (see the module docs).
+pub fn run() {
     let st = setup();
     let g = *st.gm.grid();
     println!(

@@ -1,9 +1,9 @@
 //! Point-mass car-steps/s at dt = 10 ms on the built-in "lvms_oval" with a GripMap: single
 //! thread and a rayon batch of 1024 cars, each against the constant-θ (no-GripMap) baseline.
 //!
-//! `cargo bench -p griprace-env-core --bench point_mass`
+//! `cargo bench -p griprace-env-core --bench core -- point_mass`
 
-mod common;
+use crate::common;
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -72,7 +72,8 @@ fn rate(steps: usize, mut f: impl FnMut(usize)) -> f64 {
     steps as f64 / t.elapsed().as_secs_f64()
 }
 
-fn main() {
+/// Runs this benchmark (see the module docs).
+pub fn run() {
     let track = builtin::get("lvms_oval").unwrap();
     let grid = Grid::for_track(&track, 5000, 40, None).unwrap();
     let map =

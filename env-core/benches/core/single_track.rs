@@ -5,8 +5,8 @@
 //! against a no-GripMap baseline (constant θ via `theta_override`). Also prints the
 //! distribution of the adaptive sub-step counts over the measured steps.
 //!
-//! Run: `cargo bench -p griprace-env-core --bench single_track` (append a criterion filter,
-//! e.g. `-- none`, to print the summary only).
+//! Run: `cargo bench -p griprace-env-core --bench core -- single_track` (or `-- single_track/none`
+//! for the summary only: a criterion filter that matches none of its benchmarks).
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -116,7 +116,8 @@ fn describe(hist: &Hist) -> String {
     format!("mean {mean:.2} [{}]", bins.join(", "))
 }
 
-fn main() {
+/// Runs this benchmark (see the module docs).
+pub fn run() {
     let track = builtin::get("lvms_oval").unwrap();
     let grid = Grid::for_track(&track, (track.length() / 1.0) as usize, 10, None).unwrap();
     let map = GripMap::random_field(

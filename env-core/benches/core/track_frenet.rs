@@ -2,9 +2,9 @@
 //! tracked from its last s) against the exhaustive search over every segment (the baseline), on
 //! the TUM Las Vegas track and on Yas Marina.
 //!
-//! `cargo bench -p griprace-env-core --bench track_frenet`; the ratio is printed at the end.
+//! `cargo bench -p griprace-env-core --bench core -- track_frenet`; the ratio is printed at the end.
 
-mod common;
+use crate::common;
 
 use criterion::{Criterion, criterion_group};
 use griprace_env_core::track::Track;
@@ -37,6 +37,7 @@ fn tracks() -> Vec<(&'static str, Track)> {
 }
 
 fn bench(c: &mut Criterion) {
+    let mut c = c.benchmark_group("track_frenet");
     for (name, t) in tracks() {
         let pts = path(&t);
         c.bench_function(&format!("frenet_exhaustive_{name}"), |b| {
@@ -70,6 +71,7 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    c.finish();
 }
 
 fn ratios() {
@@ -112,7 +114,8 @@ fn ratios() {
 
 criterion_group!(benches, bench);
 
-fn main() {
+/// Runs this benchmark (see the module docs).
+pub fn run() {
     benches();
     Criterion::default().configure_from_args().final_summary();
     ratios();

@@ -4,9 +4,9 @@
 //! measured on this machine, github.com/f1tenth/f1tenth_gym; see BENCHMARKS.md), then runs
 //! criterion.
 //!
-//! `cargo bench -p griprace-env-core --bench world`
+//! `cargo bench -p griprace-env-core --bench core -- world`
 
-mod common;
+use crate::common;
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -126,7 +126,8 @@ fn batch(scene: &Scene, single_track: bool, n: usize) -> WorldBatch {
     .unwrap()
 }
 
-fn main() {
+/// Runs this benchmark (see the module docs).
+pub fn run() {
     let scene = Scene::new();
     let threads = rayon::current_num_threads();
     println!(

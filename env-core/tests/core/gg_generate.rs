@@ -2,7 +2,7 @@
 //! ARCHITECTURE.md, References): a few (V, g̃) pairs against the shipped AV21 tables, example
 //! rows of the shipped tables, the diamond fit's properties,
 //! determinism and option errors. The full grid (accuracy + timing) is in
-//! `benches/gg_generate.rs`.
+//! `benches/core/gg_generate.rs`.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -1,4 +1,4 @@
-//! The fixtures the benchmarks share with the tests (`benches/common/mod.rs` includes this file
+//! The fixtures the benchmarks share with the tests (`benches/core/common.rs` includes this file
 //! with `#[path]`, so it may use only the library and the standard library): where the real
 //! data lives, and constant-friction g-g-g-v look-ups.
 
