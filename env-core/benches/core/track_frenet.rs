@@ -40,7 +40,7 @@ fn bench(c: &mut Criterion) {
     let mut c = c.benchmark_group("track_frenet");
     for (name, t) in tracks() {
         let pts = path(&t);
-        c.bench_function(&format!("frenet_exhaustive_{name}"), |b| {
+        c.bench_function(format!("frenet_exhaustive_{name}"), |b| {
             b.iter(|| {
                 let mut acc = 0.0;
                 for p in &pts {
@@ -49,7 +49,7 @@ fn bench(c: &mut Criterion) {
                 acc
             })
         });
-        c.bench_function(&format!("frenet_global_{name}"), |b| {
+        c.bench_function(format!("frenet_global_{name}"), |b| {
             b.iter(|| {
                 let mut acc = 0.0;
                 for p in &pts {
@@ -58,7 +58,7 @@ fn bench(c: &mut Criterion) {
                 acc
             })
         });
-        c.bench_function(&format!("frenet_warm_{name}"), |b| {
+        c.bench_function(format!("frenet_warm_{name}"), |b| {
             b.iter(|| {
                 let mut s = 0.0;
                 let mut acc = 0.0;
