@@ -351,6 +351,25 @@ def test_a_shuffled_centre_line_is_refused(tmp_path):
         Track.from_file(str(p))
 
 
+def test_a_line_turning_tighter_than_the_road_is_wide_is_refused(tmp_path):
+    """A reference line of radius 8 m on a road 10 m wide to each side: the Frenet frame folds
+    7 m inside the inner edge (1 − n·Ω_z = 0 at n = 8 m), within reach of a car's centre. At
+    radius 12 m it stays regular up to the edge less a car's half width, and loads."""
+
+    def circle(radius: float, name: str) -> Path:
+        a = np.linspace(0, 2 * np.pi, 81)
+        rows = "\n".join(
+            f"{radius * np.cos(t):.6f},{radius * np.sin(t):.6f},10,10" for t in a[:-1]
+        )
+        p = tmp_path / name
+        p.write_text("# x_m,y_m,w_tr_right_m,w_tr_left_m\n" + rows + "\n")
+        return p
+
+    with pytest.raises(griprace.TrackError, match=r"turns tighter than the road is wide.*radius 8\.\d+ m"):
+        Track.from_file(str(circle(8.0, "tight.csv")))
+    assert abs(Track.from_file(str(circle(12.0, "wide.csv"))).length - 24 * np.pi) < 1.0
+
+
 def test_a_fifo_is_refused_not_read(tmp_path):
     fifo = tmp_path / "pipe.csv"
     os.mkfifo(fifo)

@@ -1,4 +1,4 @@
-//! The env-core benchmarks in one binary: one build and one link instead of six (CI builds every
+//! The env-core benchmarks in one binary: one build and one link instead of seven (CI builds every
 //! benchmark). Each module is one benchmark with its own same-run baseline (see its docs).
 //!
 //! `cargo bench -p griprace-env-core --bench core` runs them all in turn; a first argument naming
@@ -13,16 +13,18 @@ mod gg_generate;
 mod gripmap_lookup;
 mod point_mass;
 mod single_track;
+mod tire;
 mod track_frenet;
 mod world;
 
 /// The benchmarks by name, in the order they run.
-const BENCHES: [(&str, fn()); 6] = [
+const BENCHES: [(&str, fn()); 7] = [
     ("gripmap_lookup", gripmap_lookup::run),
     ("track_frenet", track_frenet::run),
     ("gg_generate", gg_generate::run),
     ("point_mass", point_mass::run),
     ("single_track", single_track::run),
+    ("tire", tire::run),
     ("world", world::run),
 ];
 

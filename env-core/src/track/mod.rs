@@ -457,6 +457,21 @@ impl Track {
                 ),
             ));
         }
+        if let Some((r, radius, inner)) =
+            plausible::folded_node(&nodes.omega_z, &nodes.w_left, &nodes.w_right)
+        {
+            return Err(err(
+                Some(r),
+                format!(
+                    "the reference line turns tighter than the road is wide at s = {:.1} m: \
+                     radius {radius:.2} m with the inner edge {inner:.2} m away (expected the \
+                     radius above the inner half-width less {} m: the Frenet frame folds \
+                     there; smooth the reference line in the file)",
+                    nodes.s[r],
+                    plausible::EDGE_CLEARANCE_M
+                ),
+            ));
+        }
         // Ω' by forward differences over the mean spacing, last entry copied from the first.
         let mean_ds = length / last as f64;
         let fd = |c: &Vec<f64>| {

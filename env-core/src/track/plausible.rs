@@ -1,8 +1,9 @@
 //! Physical plausibility of a track, checked before anything is sized by it: the limits below
 //! bound every coordinate, width, rate and the lap length, so that a file with absurd numbers
 //! is a clear error naming the line and the column instead of a huge allocation later (a
-//! resampling per metre, a grid per cell); and the reference line may not cross itself, except
-//! over or under a bridge.
+//! resampling per metre, a grid per cell); the reference line may not cross itself, except
+//! over or under a bridge; and it may not turn tighter than the road is wide on the inside of
+//! the turn, where the Frenet frame would fold.
 
 /// Largest lap length of a track that is resampled from a centre line or built from segments
 /// [m] (racetrack-database files, procedural TOML: a node per metre or so): the longest
@@ -22,6 +23,34 @@ pub const MAX_RATE_RAD_M: f64 = 1.0;
 /// Two pieces of the reference line that cross in plan view are a self-crossing unless their
 /// heights there differ by more than this [m] (a bridge).
 pub const BRIDGE_CLEARANCE_M: f64 = 2.0;
+
+/// How far inside the edges the Frenet frame must stay regular [m]: a car's centre stays about
+/// half its width (the AV21: 0.96 m) inside the road, so a reference line may turn as tightly as
+/// the road's inner half-width less this.
+pub const EDGE_CLEARANCE_M: f64 = 1.0;
+
+/// The first node where the ribbon folds on the inside of a turn: the frame's scale factor
+/// `1 − n·Ω_z` reaches zero at a lateral offset `n` that a car's centre can take (up to
+/// [`EDGE_CLEARANCE_M`] inside the inner edge), i.e. `|Ω_z|·(w_inner − EDGE_CLEARANCE_M) ≥ 1`
+/// with `w_inner` the distance to the edge on the side the line turns to. Returns the node and
+/// the two lengths (turn radius `1/|Ω_z|`, inner half-width).
+pub fn folded_node(omega_z: &[f64], w_left: &[f64], w_right: &[f64]) -> Option<(usize, f64, f64)> {
+    omega_z
+        .iter()
+        .zip(w_left.iter().zip(w_right))
+        .position(|(&oz, (&wl, &wr))| {
+            let inner = if oz > 0.0 { wl } else { -wr };
+            oz.abs() * (inner - EDGE_CLEARANCE_M) >= 1.0
+        })
+        .map(|i| {
+            let inner = if omega_z[i] > 0.0 {
+                w_left[i]
+            } else {
+                -w_right[i]
+            };
+            (i, 1.0 / omega_z[i].abs(), inner)
+        })
+}
 
 /// Whether `v` is a plausible coordinate.
 pub fn coordinate_ok(v: f64) -> bool {
@@ -114,6 +143,21 @@ mod tests {
         let x = (0..=n).map(|k| 100.0 * a(k).cos()).collect();
         let y = (0..=n).map(|k| 100.0 * a(k).sin()).collect();
         (x, y, vec![0.0; n + 1])
+    }
+
+    /// The fold test takes the inner side of each turn: a left turn of radius 8 m folds with
+    /// 9.5 m of road to its left, not with 9.5 m to its right; 1 m short of the fold is fine.
+    #[test]
+    fn the_ribbon_folds_only_on_the_inside_of_a_tight_turn() {
+        let k = 1.0 / 8.0;
+        assert_eq!(
+            folded_node(&[0.0, k], &[9.5, 9.5], &[-3.0, -3.0]),
+            Some((1, 8.0, 9.5))
+        );
+        assert_eq!(folded_node(&[0.0, -k], &[9.5, 9.5], &[-3.0, -3.0]), None);
+        assert_eq!(folded_node(&[-k], &[3.0], &[-9.0]), Some((0, 8.0, 9.0)));
+        assert_eq!(folded_node(&[k, -k], &[8.9, 2.0], &[-2.0, -8.9]), None);
+        assert_eq!(folded_node(&[0.0; 3], &[200.0; 3], &[-200.0; 3]), None);
     }
 
     #[test]
