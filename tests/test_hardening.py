@@ -358,14 +358,13 @@ def test_a_line_turning_tighter_than_the_road_is_wide_is_refused(tmp_path):
 
     def circle(radius: float, name: str) -> Path:
         a = np.linspace(0, 2 * np.pi, 81)
-        rows = "\n".join(
-            f"{radius * np.cos(t):.6f},{radius * np.sin(t):.6f},10,10" for t in a[:-1]
-        )
+        rows = "\n".join(f"{radius * np.cos(t):.6f},{radius * np.sin(t):.6f},10,10" for t in a[:-1])
         p = tmp_path / name
         p.write_text("# x_m,y_m,w_tr_right_m,w_tr_left_m\n" + rows + "\n")
         return p
 
-    with pytest.raises(griprace.TrackError, match=r"turns tighter than the road is wide.*radius 8\.\d+ m"):
+    tight = r"turns tighter than the road is wide.*radius 8\.\d+ m"
+    with pytest.raises(griprace.TrackError, match=tight):
         Track.from_file(str(circle(8.0, "tight.csv")))
     assert abs(Track.from_file(str(circle(12.0, "wide.csv"))).length - 24 * np.pi) < 1.0
 
