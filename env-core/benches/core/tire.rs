@@ -2,7 +2,9 @@
 //! demanded force, by 48 bisection steps (what the single-track tracker does three times per
 //! axle and control step), with the lateral force computed alone (`TireState::force_y`)
 //! against taking it from the pair (`TireState::forces`, the baseline), in one run; the two
-//! searches must agree bit for bit.
+//! searches must agree bit for bit. Release builds drop the unused half of the pair themselves
+//! (ratio ≈ 1, BENCHMARKS.md); the dev profile that the tests and the editable install use
+//! gains (about 1.1× here, a quarter of a learning session's CPU time in the tracker's search).
 //!
 //! `cargo bench -p griprace-env-core --bench core -- tire`
 
