@@ -166,7 +166,8 @@ def interrupt_after(code: str, delay: float) -> tuple[subprocess.CompletedProces
     "call",
     [
         # A raceline solve of the oval. The solver checks once per iteration (tens of ms at
-        # ds = 4 m); its own set-up, ordering and symbolic factorisation, is not interruptible.
+        # ds = 4 m); its own set-up, ordering and symbolic factorisation, has no check (see the
+        # next test).
         "griprace.optimize_raceline(griprace.Track.builtin('lvms_oval'), ds=4.0, tol=1e-14)",
         # A long scenario run.
         "griprace.scenario.Scenario.load('lvms-outside-pass').run()",
@@ -200,6 +201,34 @@ def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
     # From the signal to the process gone: the 0.5 s above, plus what cannot be interrupted
     # (the OCP solver's own set-up) and the interpreter's exit, on a loaded machine too.
     assert took < 5.0, took
+
+
+def test_ctrl_c_during_the_solvers_set_up_returns_promptly_and_writes_nothing(tmp_path):
+    """The OCP solver's set-up (ordering, symbolic factorisation: about a second on the road
+    course at 0.5 m nodes) has no interrupt check: the call is left to stop at its first one in
+    the background, Python gets the KeyboardInterrupt within 0.5 s, and no CSV is written."""
+    out = tmp_path / "line.csv"
+    code = f"""
+        import signal, sys, time, griprace
+        seen = []
+        def on_sigint(signum, frame):
+            seen.append(time.perf_counter())
+            raise KeyboardInterrupt
+        signal.signal(signal.SIGINT, on_sigint)
+        track = griprace.Track.builtin("road_course")
+        print("started", flush=True)
+        try:
+            griprace.optimize_raceline(track, ds=0.5, out={str(out)!r})
+        except KeyboardInterrupt as e:
+            print("interrupted:", e, "after", time.perf_counter() - seen[0], flush=True)
+            sys.exit(130)
+        print("finished", flush=True)
+    """
+    r, _ = interrupt_after(code, 0.2)
+    assert r.returncode == 130 and "in the background" in r.stdout, (r.stdout, r.stderr)
+    assert float(r.stdout.split("after")[-1]) < 0.5, r.stdout
+    assert "PanicException" not in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not out.exists()
 
 
 def test_a_call_after_an_interrupt_runs_normally():

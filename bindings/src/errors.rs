@@ -70,6 +70,56 @@ pub fn interruptible<T: Send>(
     out.map_err(|p| panic_error(what, p))
 }
 
+/// How long [`interruptible_detached`] waits, after a Ctrl-C, for its call to stop by itself.
+const STOP_WAIT: std::time::Duration = std::time::Duration::from_millis(300);
+
+/// [`interruptible`] for a call whose first check may be far off (a raceline solve: the
+/// solver's set-up, a second or more on a long track, has none): `f` owns its data and runs on
+/// a thread of its own with a stop token ([`griprace_env_core::cancel::with_token`]). On a
+/// Ctrl-C the call is asked to stop and given [`STOP_WAIT`]; if it has not stopped by then, the
+/// `KeyboardInterrupt` is raised at once and the thread, its token set, stops at its first
+/// check and drops its result, even if a later call has cleared the shared flag. So `f` must
+/// have no effect but its result: whatever is written belongs after the call.
+pub fn interruptible_detached<T: Send + 'static>(
+    py: Python<'_>,
+    what: &str,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> PyResult<T> {
+    if ACTIVE.fetch_add(1, Ordering::SeqCst) == 0 {
+        griprace_env_core::cancel::clear();
+    }
+    let token = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let worker_token = token.clone();
+    let worker = std::thread::spawn(move || {
+        griprace_env_core::cancel::with_token(worker_token, || {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        })
+    });
+    let mut asked: Option<std::time::Instant> = None;
+    while !worker.is_finished() {
+        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+        // A Ctrl-C here, or `interrupt()` from another thread (the shared flag).
+        if asked.is_none()
+            && (py.check_signals().is_err() || griprace_env_core::cancel::requested())
+        {
+            griprace_env_core::cancel::request();
+            token.store(true, Ordering::SeqCst);
+            asked = Some(std::time::Instant::now());
+        }
+        if asked.is_some_and(|t| t.elapsed() >= STOP_WAIT) {
+            ACTIVE.fetch_sub(1, Ordering::SeqCst);
+            return Err(PyKeyboardInterrupt::new_err(format!(
+                "interrupted: {what} (it stops in the background at its next check)"
+            )));
+        }
+    }
+    ACTIVE.fetch_sub(1, Ordering::SeqCst);
+    worker
+        .join()
+        .expect("the worker's panics are caught")
+        .map_err(|p| panic_error(what, p))
+}
+
 /// Long calls running ([`interruptible`]).
 static ACTIVE: AtomicUsize = AtomicUsize::new(0);
 

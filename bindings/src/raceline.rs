@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays;
-use crate::errors::{PyResultExt, guard, interruptible, value_error};
+use crate::errors::{PyResultExt, guard, interruptible_detached, value_error};
 use crate::gripmap::PyGripMap;
 use crate::track::PyTrack;
 
@@ -109,23 +109,24 @@ pub fn optimize_raceline<'py>(
             }
         }
     };
-    let line = interruptible(
+    // The solver's set-up has no interrupt check: a detached call, so that a Ctrl-C returns
+    // promptly; the CSV is written here, after it, and never by an interrupted call.
+    let line = interruptible_detached(
         py,
         "optimize_raceline",
-        || -> griprace_env_core::Result<Raceline> {
-            let line = match &path {
+        move || -> griprace_env_core::Result<Raceline> {
+            match &path {
                 Some(n) => {
                     let lk = GgLookup::new(&tables, opts.gg_margin, Edge::Clamp)?;
-                    raceline::speed_profile(&tr, &lk, gm.as_deref(), &params, n, &opts)?
+                    raceline::speed_profile(&tr, &lk, gm.as_deref(), &params, n, &opts)
                 }
-                None => raceline::optimize(&tr, &tables, gm.as_deref(), &params, &opts)?,
-            };
-            if let Some(p) = &out {
-                line.save_csv(p)?;
+                None => raceline::optimize(&tr, &tables, gm.as_deref(), &params, &opts),
             }
-            Ok(line)
         },
     )?
     .py()?;
+    if let Some(p) = &out {
+        guard("optimize_raceline", || line.save_csv(p))?.py()?;
+    }
     raceline_dict(py, &line)
 }
