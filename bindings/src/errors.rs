@@ -66,7 +66,7 @@ pub fn interruptible<T: Send>(
         }
         worker.join().expect("the worker's panics are caught")
     });
-    ACTIVE.fetch_sub(1, Ordering::SeqCst);
+    end_call();
     out.map_err(|p| panic_error(what, p))
 }
 
@@ -107,13 +107,13 @@ pub fn interruptible_detached<T: Send + 'static>(
             asked = Some(std::time::Instant::now());
         }
         if asked.is_some_and(|t| t.elapsed() >= STOP_WAIT) {
-            ACTIVE.fetch_sub(1, Ordering::SeqCst);
+            end_call();
             return Err(PyKeyboardInterrupt::new_err(format!(
                 "interrupted: {what} (it stops in the background at its next check)"
             )));
         }
     }
-    ACTIVE.fetch_sub(1, Ordering::SeqCst);
+    end_call();
     worker
         .join()
         .expect("the worker's panics are caught")
@@ -123,11 +123,23 @@ pub fn interruptible_detached<T: Send + 'static>(
 /// Long calls running ([`interruptible`]).
 static ACTIVE: AtomicUsize = AtomicUsize::new(0);
 
+/// A long call ends: the last one clears the interrupt it may have left (an abandoned call of
+/// [`interruptible_detached`] still stops, by its token), so that the checks of later calls
+/// outside [`interruptible`] (a random field, a smoothing) do not see a stale one.
+fn end_call() {
+    if ACTIVE.fetch_sub(1, Ordering::SeqCst) == 1 {
+        griprace_env_core::cancel::clear();
+    }
+}
+
 /// Asks every running long call to stop at its next check, as Ctrl-C does (for a Python thread
 /// pool whose workers run long calls: the main thread gets the KeyboardInterrupt).
 #[pyfunction]
 pub fn interrupt() {
-    griprace_env_core::cancel::request();
+    // With no long call running there is nothing to stop (and no flag to leave behind).
+    if ACTIVE.load(Ordering::SeqCst) > 0 {
+        griprace_env_core::cancel::request();
+    }
 }
 
 fn raise(kind: ErrorKind, msg: String) -> PyErr {

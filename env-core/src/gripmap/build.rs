@@ -370,6 +370,7 @@ impl GripMap {
         let mut noise = vec![0.0; row];
         let mut tmp = vec![0.0; s_dim * n_lat];
         for i in 0..s_dim {
+            crate::cancel::check("the random field")?;
             for v in noise.iter_mut() {
                 *v = rng.sample(StandardNormal);
             }
@@ -384,6 +385,7 @@ impl GripMap {
         }
         let mut field = vec![0.0; s_dim * n_lat];
         for i in 0..s_dim {
+            crate::cancel::check("the random field")?;
             let out = &mut field[i * n_lat..(i + 1) * n_lat];
             for (&w, &off) in ks.iter().zip(&offsets) {
                 let src = (i + off) % s_dim;

@@ -276,6 +276,9 @@ impl Track {
         let mean_ds = period / segs as f64;
         let count = ((2.0 * reach / mean_ds).ceil() as usize + 2).min(segs);
         for k in 0..n {
+            if k % 64 == 0 {
+                crate::cancel::check("the track smoothing")?;
+            }
             let u = k as f64 * du;
             let f = frame(nodes.theta[k], nodes.mu[k], nodes.phi[k]);
             let nh = f[1];
