@@ -106,11 +106,14 @@ def test_learned_map_beats_its_prior_on_visited_cells(learned: dict):
     assert res["final_error"]["rmse_visited"] < res["initial_error"]["rmse_visited"]
 
 
-def test_sessions_are_deterministic(small: ScenarioCore, learned: dict):
-    again = small.learn("learned", record_features=True)
-    assert again["result"] == learned["result"]
-    assert np.array_equal(again["maps"], learned["maps"])
-    for k, v in learned["features"].items():
+def test_sessions_are_deterministic(tiny: ScenarioCore):
+    # One lap attempt with the estimator in the loop, twice (the Rust tests repeat whole
+    # sessions): the same result, maps and features, bit for bit.
+    first = tiny.learn("learned", record_features=True)
+    again = tiny.learn("learned", record_features=True)
+    assert again["result"] == first["result"] and len(first["map_laps"]) >= 2
+    assert np.array_equal(again["maps"], first["maps"])
+    for k, v in first["features"].items():
         assert np.array_equal(again["features"][k], v, equal_nan=True), k
 
 
@@ -199,6 +202,11 @@ def test_progress_exception_propagates(tiny: ScenarioCore):
 
     with pytest.raises(RuntimeError, match="progress broke"):
         tiny.learn("truth", progress=cb)
+    # It stops the session at once: no lap ends, so an estimator never gets a batch.
+    rec = Recorder()
+    with pytest.raises(RuntimeError, match="progress broke"):
+        tiny.learn("truth", progress=cb, estimator=rec)
+    assert len(rec.resets) == 1 and rec.batches == []
 
 
 # --- datasets ---------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 if sys.version_info >= (3, 11):
@@ -193,6 +194,24 @@ def test_cli_runs_a_variant_with_flying_laps(tmp_path):
         assert 1.0 <= x["flying_lap_time_s"] / x["offline_lap_time_s"] < 1.05, x
     assert (out / "yas-lap.road-course.json").is_file()
     assert (out / "yas-lap.road-course_speed.png").is_file()
+
+
+def test_a_raising_sim_progress_stops_the_run_at_once():
+    """``sim_progress`` raising ends the run at its next step with that exception: a Python
+    driver of the ego sees a second of the run, not the whole of it."""
+    calls = []
+
+    def ego(obs, info):
+        calls.append(info.get("t"))
+        return np.zeros(2, dtype=np.float32)
+
+    def broke(name, t):
+        raise RuntimeError("sim progress broke")
+
+    sc = Scenario.load("lvms-outside-pass")
+    with pytest.raises(RuntimeError, match="sim progress broke"):
+        sc.run(["uniform"], sim_progress=broke, drivers={"ego": ego})
+    assert 0 < len(calls) < 50, len(calls)
 
 
 def test_progress_bar_on_a_terminal_and_lines_otherwise():

@@ -55,8 +55,15 @@ pub fn interruptible<T: Send>(
     if ACTIVE.fetch_add(1, Ordering::SeqCst) == 0 {
         griprace_env_core::cancel::clear();
     }
+    // The worker's own stop token: a failing callback ([`Progress`]) ends the call at its next
+    // check without stopping other calls.
+    let token = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let out = std::thread::scope(|s| {
-        let worker = s.spawn(move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)));
+        let worker = s.spawn(move || {
+            griprace_env_core::cancel::with_token(token, || {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+            })
+        });
         while !worker.is_finished() {
             py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
             if py.check_signals().is_err() {
@@ -215,8 +222,10 @@ pub fn value_error(msg: impl Into<String>) -> PyErr {
 }
 
 /// A Python progress callback `progress(t)` called from Rust code running without the GIL:
-/// each call re-acquires it; the first exception stops further calls and is kept for
-/// [`Progress::finish`] to raise once the Rust side is done.
+/// each call re-acquires it; the first exception stops further calls, ends the long call at
+/// its next check (the worker's stop token, [`griprace_env_core::cancel::stop_current`]) and is
+/// kept for [`Progress::finish`] to raise once the Rust side is done (before the call's own
+/// result, which is then an interruption).
 pub struct Progress {
     cb: Option<Py<PyAny>>,
     failed: Option<PyErr>,
@@ -234,6 +243,7 @@ impl Progress {
             Python::attach(|py| {
                 if let Err(e) = cb.call1(py, (t,)) {
                     self.failed = Some(e);
+                    griprace_env_core::cancel::stop_current();
                 }
             });
         }

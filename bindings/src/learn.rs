@@ -313,7 +313,8 @@ pub fn learn<'py>(
     if let Some(e) = learner.as_mut().and_then(|l| l.failed.take()) {
         return Err(e);
     }
-    let r = r.py()?;
+    // A raising progress callback ended the session: its exception, not the interruption.
     prog.finish()?;
+    let r = r.py()?;
     result_dict(py, p, r)
 }

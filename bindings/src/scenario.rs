@@ -14,7 +14,9 @@ use griprace_agents::scenario::{
 };
 
 use crate::driver::{Failure, policy};
-use crate::errors::{Progress, PyResultExt, config_error, interruptible, value_error};
+use crate::errors::{
+    Progress, PyResultExt, config_error, interruptible, interruptible_detached, value_error,
+};
 use crate::gripmap::PyGripMap;
 use crate::learn;
 use crate::track::PyTrack;
@@ -247,14 +249,18 @@ impl PyScenario {
                 )));
             }
         }
-        let r = interruptible(py, "ScenarioCore.run", || {
-            p.run_with(&run, cars, &mut [], &mut |t| prog.call(t))
+        // Detached: a run's raceline solve has a set-up without interrupt checks (see
+        // `interruptible_detached`); an abandoned run stops at its next step.
+        let (r, prog) = interruptible_detached(py, "ScenarioCore.run", move || {
+            let r = p.run_with(&run, cars, &mut [], &mut |t| prog.call(t));
+            (r, prog)
         })?;
         if let Some(e) = failure.take() {
             return Err(e);
         }
-        let r = r.py()?;
+        // A raising progress callback ended the run: its exception, not the interruption.
         prog.finish()?;
+        let r = r.py()?;
         serde_json::to_string(&r).map_err(|e| value_error(e.to_string()))
     }
 

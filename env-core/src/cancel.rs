@@ -38,6 +38,17 @@ pub fn with_token<T>(token: Arc<AtomicBool>, f: impl FnOnce() -> T) -> T {
     f()
 }
 
+/// Sets this thread's stop token, if it has one (a callback of the call failed: the call ends
+/// at its next check); whether it had one.
+pub fn stop_current() -> bool {
+    TOKEN.with(|t| {
+        t.borrow()
+            .as_ref()
+            .map(|k| k.store(true, Ordering::SeqCst))
+            .is_some()
+    })
+}
+
 fn token_set() -> bool {
     TOKEN.with(|t| {
         t.borrow()
@@ -96,6 +107,12 @@ mod tests {
             assert!(!std::thread::scope(|s| s.spawn(token_set).join().unwrap()));
         });
         assert!(!token_set());
+        assert!(!stop_current(), "no token outside with_token");
+        let own = Arc::new(AtomicBool::new(false));
+        with_token(own.clone(), || {
+            assert!(stop_current() && check("x").is_err())
+        });
+        assert!(own.load(Ordering::SeqCst));
     }
 
     // A flag of the test's own: the global one is shared by every test thread.
