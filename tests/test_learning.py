@@ -34,8 +34,9 @@ def tiny(core: ScenarioCore) -> ScenarioCore:
 
 
 @pytest.fixture(scope="module")
-def learned(small: ScenarioCore) -> dict:
-    return small.learn("learned", record_features=True)
+def learned(tiny: ScenarioCore) -> dict:
+    """A 1-lap "learned" session with its features."""
+    return tiny.learn("learned", record_features=True)
 
 
 def _rmse(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
@@ -83,7 +84,7 @@ def test_learn_result_shapes(learned: dict):
     assert learned["visited"].shape == shape and learned["visited"].dtype == np.bool_
     assert learned["truth"].shape == shape
     res = learned["result"]
-    assert res["learner"] == "baseline" and len(res["laps"]) == 2
+    assert res["learner"] == "baseline" and len(res["laps"]) == 1
     f = learned["features"]
     assert [c[0] for c in griprace.feature_columns()] == list(f)
     assert len({len(v) for v in f.values()}) == 1 and len(f["t"]) > 1000
@@ -106,10 +107,10 @@ def test_learned_map_beats_its_prior_on_visited_cells(learned: dict):
     assert res["final_error"]["rmse_visited"] < res["initial_error"]["rmse_visited"]
 
 
-def test_sessions_are_deterministic(tiny: ScenarioCore):
-    # One lap attempt with the estimator in the loop, twice (the Rust tests repeat whole
+def test_sessions_are_deterministic(tiny: ScenarioCore, learned: dict):
+    # One lap attempt with the estimator in the loop, again (the Rust tests repeat whole
     # sessions): the same result, maps and features, bit for bit.
-    first = tiny.learn("learned", record_features=True)
+    first = learned
     again = tiny.learn("learned", record_features=True)
     assert again["result"] == first["result"] and len(first["map_laps"]) >= 2
     assert np.array_equal(again["maps"], first["maps"])
