@@ -162,6 +162,30 @@ def interrupt_after(code: str, delay: float) -> tuple[subprocess.CompletedProces
     )
 
 
+def sigint_child(call: str, setup: str = "") -> str:
+    """A child program for `interrupt_after`: runs `setup`, prints "started", runs `call`; its
+    SIGINT handler notes when Python saw the signal (the core polls every 20 ms) and raises
+    KeyboardInterrupt, and the child prints how long after that the call returned (exit 130)."""
+    return "\n".join(
+        [
+            "import signal, sys, time, griprace, griprace.scenario",
+            "seen = []",
+            "def on_sigint(signum, frame):",
+            "    seen.append(time.perf_counter())",
+            "    raise KeyboardInterrupt",
+            "signal.signal(signal.SIGINT, on_sigint)",
+            setup,
+            'print("started", flush=True)',
+            "try:",
+            f"    {call}",
+            "except KeyboardInterrupt as e:",
+            '    print("interrupted:", e, "after", time.perf_counter() - seen[0], flush=True)',
+            "    sys.exit(130)",
+            'print("finished", flush=True)',
+        ]
+    )
+
+
 @pytest.mark.parametrize(
     "call",
     [
@@ -176,23 +200,8 @@ def interrupt_after(code: str, delay: float) -> tuple[subprocess.CompletedProces
     ],
 )
 def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
-    # The child's SIGINT handler notes when Python saw the signal (the core polls every 20 ms)
-    # and raises KeyboardInterrupt; the call must return within 0.5 s of that.
-    code = f"""
-        import signal, sys, time, griprace, griprace.scenario
-        seen = []
-        def on_sigint(signum, frame):
-            seen.append(time.perf_counter())
-            raise KeyboardInterrupt
-        signal.signal(signal.SIGINT, on_sigint)
-        print("started", flush=True)
-        try:
-            {call}
-        except KeyboardInterrupt as e:
-            print("interrupted:", e, "after", time.perf_counter() - seen[0], flush=True)
-            sys.exit(130)
-        print("finished", flush=True)
-    """
+    # The call must return within 0.5 s of Python seeing the signal.
+    code = sigint_child(call)
     r, took = interrupt_after(code, 1.5)
     assert "PanicException" not in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert r.returncode == 130 and "interrupted" in r.stdout, (r.returncode, r.stdout, r.stderr)
@@ -208,22 +217,10 @@ def test_ctrl_c_during_the_solvers_set_up_returns_promptly_and_writes_nothing(tm
     course at 0.5 m nodes) has no interrupt check: the call is left to stop at its first one in
     the background, Python gets the KeyboardInterrupt within 0.5 s, and no CSV is written."""
     out = tmp_path / "line.csv"
-    code = f"""
-        import signal, sys, time, griprace
-        seen = []
-        def on_sigint(signum, frame):
-            seen.append(time.perf_counter())
-            raise KeyboardInterrupt
-        signal.signal(signal.SIGINT, on_sigint)
-        track = griprace.Track.builtin("road_course")
-        print("started", flush=True)
-        try:
-            griprace.optimize_raceline(track, ds=0.5, out={str(out)!r})
-        except KeyboardInterrupt as e:
-            print("interrupted:", e, "after", time.perf_counter() - seen[0], flush=True)
-            sys.exit(130)
-        print("finished", flush=True)
-    """
+    code = sigint_child(
+        f"griprace.optimize_raceline(track, ds=0.5, out={str(out)!r})",
+        setup='track = griprace.Track.builtin("road_course")',
+    )
     r, _ = interrupt_after(code, 0.2)
     assert r.returncode == 130 and "in the background" in r.stdout, (r.stdout, r.stderr)
     assert float(r.stdout.split("after")[-1]) < 0.5, r.stdout
