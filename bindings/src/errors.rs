@@ -50,11 +50,7 @@ pub fn interruptible<T: Send>(
     what: &str,
     f: impl FnOnce() -> T + Send,
 ) -> PyResult<T> {
-    // The first of concurrent long calls clears an earlier interrupt; later ones keep a pending
-    // one (a Ctrl-C stops them all).
-    if ACTIVE.fetch_add(1, Ordering::SeqCst) == 0 {
-        griprace_env_core::cancel::clear();
-    }
+    begin_call();
     // The worker's own stop token: a failing callback ([`Progress`]) ends the call at its next
     // check without stopping other calls.
     let token = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -92,9 +88,7 @@ pub fn interruptible_detached<T: Send + 'static>(
     what: &str,
     f: impl FnOnce() -> T + Send + 'static,
 ) -> PyResult<T> {
-    if ACTIVE.fetch_add(1, Ordering::SeqCst) == 0 {
-        griprace_env_core::cancel::clear();
-    }
+    begin_call();
     let token = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let worker_token = token.clone();
     let worker = std::thread::spawn(move || {
@@ -129,6 +123,14 @@ pub fn interruptible_detached<T: Send + 'static>(
 
 /// Long calls running ([`interruptible`]).
 static ACTIVE: AtomicUsize = AtomicUsize::new(0);
+
+/// A long call starts: the first of concurrent long calls clears an earlier interrupt; later
+/// ones keep a pending one (a Ctrl-C stops them all).
+fn begin_call() {
+    if ACTIVE.fetch_add(1, Ordering::SeqCst) == 0 {
+        griprace_env_core::cancel::clear();
+    }
+}
 
 /// A long call ends: the last one clears the interrupt it may have left (an abandoned call of
 /// [`interruptible_detached`] still stops, by its token), so that the checks of later calls

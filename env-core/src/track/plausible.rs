@@ -38,17 +38,10 @@ pub fn folded_node(omega_z: &[f64], w_left: &[f64], w_right: &[f64]) -> Option<(
     omega_z
         .iter()
         .zip(w_left.iter().zip(w_right))
-        .position(|(&oz, (&wl, &wr))| {
+        .enumerate()
+        .find_map(|(i, (&oz, (&wl, &wr)))| {
             let inner = if oz > 0.0 { wl } else { -wr };
-            oz.abs() * (inner - EDGE_CLEARANCE_M) >= 1.0
-        })
-        .map(|i| {
-            let inner = if omega_z[i] > 0.0 {
-                w_left[i]
-            } else {
-                -w_right[i]
-            };
-            (i, 1.0 / omega_z[i].abs(), inner)
+            (oz.abs() * (inner - EDGE_CLEARANCE_M) >= 1.0).then_some((i, 1.0 / oz.abs(), inner))
         })
 }
 
