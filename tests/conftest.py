@@ -7,7 +7,10 @@ skipped with a reason on a developer machine and *fail* under CI (``CI`` set).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -52,3 +55,26 @@ def lvms(data_dir: Path) -> griprace.Track:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``griprace ARGS`` in this process (``griprace.cli.main``), its stdout, stderr and exit code
+    as a ``CompletedProcess``: what the CLI tests check, without a Python start-up and import
+    per call. An exception the CLI does not turn into an exit code propagates (a traceback in a
+    subprocess). The entry points themselves (``python -m``, the console script) and the
+    signal tests run in subprocesses."""
+    from griprace import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    old = Path.cwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                rc = cli.main(list(args))
+            except SystemExit as e:  # argparse: usage errors (2), --help (0)
+                rc = e.code if isinstance(e.code, int) else 1
+    finally:
+        os.chdir(old)
+    return subprocess.CompletedProcess(["griprace", *args], rc, out.getvalue(), err.getvalue())

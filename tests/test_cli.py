@@ -1,5 +1,6 @@
-"""The command line (`griprace map`, `griprace tracks`, ...), run in subprocesses; `demo` and
-`scenario` are in test_scenario.py."""
+"""The command line (`griprace map`, `griprace tracks`, ...), run in this process
+(`conftest.run_cli`); the entry points (`python -m griprace`, `python -m griprace.cli`, the
+console script) in subprocesses. `demo` and `scenario` are in test_scenario.py."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from pathlib import Path
 import pytest
 
 import griprace
+from conftest import run_cli
 
 SUMMARY_KEYS = [
     "track",
@@ -28,7 +30,10 @@ SUMMARY_KEYS = [
 ]
 
 
-def run(*args: str, module: str = "griprace.cli") -> subprocess.CompletedProcess:
+def run(*args: str, module: str | None = None) -> subprocess.CompletedProcess:
+    """``griprace ARGS``: in this process, or with ``module`` as ``python -m MODULE ARGS``."""
+    if module is None:
+        return run_cli(*args)
     return subprocess.run(
         [sys.executable, "-m", module, *args],
         capture_output=True,
@@ -97,9 +102,12 @@ def test_tracks():
 
 
 def test_python_m_griprace():
-    r = run("tracks", module="griprace")
-    assert r.returncode == 0, r.stderr
-    assert "lvms_oval" in r.stdout
+    for module in ("griprace", "griprace.cli"):
+        r = run("tracks", module=module)
+        assert r.returncode == 0, r.stderr
+        assert "lvms_oval" in r.stdout
+    r = run("map", "--s-dim", "-5", module="griprace.cli")  # a usage error's exit code
+    assert r.returncode == 2 and "out of range" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_unknown_track_fails_cleanly(tmp_path):
@@ -142,13 +150,7 @@ def test_console_script_installed():
     ],
 )
 def test_bad_counts_are_usage_errors_with_exit_2(args, needle, tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "griprace.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
+    r = run_cli(*args, cwd=tmp_path)
     assert r.returncode == 2, (r.returncode, r.stderr)
     assert needle in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not any(tmp_path.iterdir())  # nothing written

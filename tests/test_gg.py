@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
 import griprace
+from conftest import run_cli
 
 V = [20.0, 50.0, 80.0]
 G = [9.81, 19.62]
@@ -72,24 +70,18 @@ def test_bad_options_raise():
 
 
 def test_cli_gg(tmp_path, data_dir):
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "griprace.cli",
-            "gg",
-            "--v",
-            "30,60",
-            "--g",
-            "9.81,19.62",
-            "--n-alpha",
-            "64",
-            "--out",
-            str(tmp_path / "t"),
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
+    r = run_cli(
+        "gg",
+        "--v",
+        "30,60",
+        "--g",
+        "9.81,19.62",
+        "--n-alpha",
+        "64",
+        "--out",
+        str(tmp_path / "t"),
+    )
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
     assert "grid         2 V x 2 g x 64 alpha" in out
     assert (tmp_path / "t" / "gg_exponent.npy").is_file()

@@ -231,6 +231,8 @@ def test_ctrl_c_during_the_solvers_set_up_returns_promptly_and_writes_nothing(tm
 def test_a_call_after_an_interrupt_runs_normally():
     code = """
         import signal, threading, griprace
+        # Python's own handler, even where the parent ignores SIGINT (a background job)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         t = griprace.Track.builtin("lvms_oval")
         threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT)).start()
         try:

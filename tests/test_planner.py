@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 import griprace
+from conftest import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -26,25 +25,18 @@ def test_bench_planner_dict(gg_dir):
 
 
 def test_cli_bench_planner_json(gg_dir):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "griprace.cli",
-            "bench",
-            "planner",
-            "--gg",
-            str(gg_dir),
-            "--rounds",
-            "1",
-            "--per-round",
-            "2",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
+    proc = run_cli(
+        "bench",
+        "planner",
+        "--gg",
+        str(gg_dir),
+        "--rounds",
+        "1",
+        "--per-round",
+        "2",
+        "--json",
     )
+    assert proc.returncode == 0, proc.stderr
     res = json.loads(proc.stdout)
     for key in (
         "cycle_ms_with_gripmap",

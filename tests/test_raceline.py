@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -12,6 +10,7 @@ import numpy as np
 import pytest
 
 import griprace
+from conftest import run_cli
 
 if TYPE_CHECKING:
     from griprace._core import Zone
@@ -81,27 +80,20 @@ def test_bad_input_raises(gg_dir, tmp_path):
 
 def test_cli_raceline_json(gg_dir, tmp_path):
     out = tmp_path / "r.csv"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "griprace.cli",
-            "raceline",
-            "ring",
-            "--gg",
-            str(gg_dir),
-            "--ds",
-            "5",
-            "--fixed-path",
-            "0",
-            "--out",
-            str(out),
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
+    proc = run_cli(
+        "raceline",
+        "ring",
+        "--gg",
+        str(gg_dir),
+        "--ds",
+        "5",
+        "--fixed-path",
+        "0",
+        "--out",
+        str(out),
+        "--json",
     )
+    assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     for key in ("lap_time_s", "status", "iterations", "solve_time_s"):
         assert key in summary
@@ -148,27 +140,20 @@ def test_cli_raceline_ocp_with_gripmap(gg_dir, tmp_path):
     gm_file = tmp_path / "gm.json"
     griprace.GripMap.uniform(track, 200, 8, 0.8, w_max=8.0).save(gm_file)
     out = tmp_path / "r.csv"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "griprace.cli",
-            "raceline",
-            "ring",
-            "--gg",
-            str(gg_dir),
-            "--ds",
-            "5",
-            "--gripmap",
-            str(gm_file),
-            "--out",
-            str(out),
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
+    proc = run_cli(
+        "raceline",
+        "ring",
+        "--gg",
+        str(gg_dir),
+        "--ds",
+        "5",
+        "--gripmap",
+        str(gm_file),
+        "--out",
+        str(out),
+        "--json",
     )
+    assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["status"] in ("optimal", "acceptable")
     assert summary["iterations"] > 0 and summary["solve_time_s"] > 0
@@ -191,12 +176,8 @@ def test_cli_raceline_from_a_scenario(tmp_path, capsys):
             pytest.fail("test data (../shared/data or $GRIPRACE_DATA) missing under CI")
         pytest.skip("test data missing")
     out = tmp_path / "line.csv"
-    args = [sys.executable, "-m", "griprace.cli", "raceline", "--scenario", "yas-lap"]
-    proc = subprocess.run(
-        [*args, "--belief", "gripmap", "--ds", "8", "--out", str(out), "--json"],
-        capture_output=True,
-        text=True,
-    )
+    args = ["raceline", "--scenario", "yas-lap"]
+    proc = run_cli(*args, "--belief", "gripmap", "--ds", "16", "--out", str(out), "--json")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["track"] == "YasMarina" and out.is_file()
@@ -205,7 +186,7 @@ def test_cli_raceline_from_a_scenario(tmp_path, capsys):
     ).read_text()
     assert "ds = 4.0" in text  # a coarser OCP than the file's, on both sides (seconds, not tens)
     offline = Scenario.from_toml(
-        text.replace("flying_lap = true", "flying_lap = false").replace("ds = 4.0", "ds = 8.0"),
+        text.replace("flying_lap = true", "flying_lap = false").replace("ds = 4.0", "ds = 16.0"),
         "yas-lap (offline)",
     )
     scenario = offline.run(["gripmap"])["runs"][0]

@@ -18,12 +18,19 @@ else:  # Python 3.10: the backport (in the test extra)
     import tomli as tomllib
 
 import griprace
+from conftest import run_cli
 from griprace.scenario import Scenario, builtin_scenarios, default_data_dir
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
+    """``griprace ARGS`` in this process (see ``conftest.run_cli``)."""
+    return run_cli(*args)
+
+
+def cli_subprocess(*args: str) -> subprocess.CompletedProcess:
+    """``python -m griprace.cli ARGS``: where the process's own exit matters."""
     return subprocess.run(
         [sys.executable, "-m", "griprace.cli", *args], capture_output=True, text=True, timeout=600
     )
@@ -171,7 +178,7 @@ def test_cli_runs_a_variant_with_flying_laps(tmp_path):
     """yas-lap's built-in road-course variant (no data needed): the offline raceline and a
     flying lap under each belief; the variant is named in the JSON and the output files. The
     GripMap's lap is faster offline and on the ground truth, and neither run spins. The file
-    with 8 m raceline nodes instead of its 4 m (half the time; the gain is the same)."""
+    with 8 m raceline nodes instead of its 4 m (the 4 m result is the Rust tests')."""
     text = (REPO / "tracks" / "scenarios" / "yas-lap.toml").read_text()
     assert "\nds = 4.0\n" in text
     path = tmp_path / "yas-lap.toml"
@@ -379,7 +386,7 @@ def test_a_driver_exception_stops_the_run_and_writes_nothing(tmp_path):
         "        raise RuntimeError('driver failed on purpose')\n"
     )
     out = tmp_path / "out"
-    r = cli(
+    r = cli_subprocess(
         "scenario", "run", "lvms-outside-pass", "--driver", f"ego={mod}:Fails", "--out", str(out)
     )
     assert r.returncode != 0 and "driver failed on purpose" in r.stderr

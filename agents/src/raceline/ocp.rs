@@ -951,14 +951,18 @@ pub fn optimize_with_report(
     let status = app.optimize_tnlp(Rc::clone(&prob) as Rc<RefCell<dyn TNLP>>);
     let stats = app.statistics();
     let iterations = stats.iteration_count.max(0) as usize;
+    // A stop asked for while the solver was in a phase that does not report it as such (e.g.
+    // its feasibility restoration) is still an interruption, not a solver failure.
+    if matches!(status, ApplicationReturnStatus::UserRequestedStop)
+        || griprace_env_core::cancel::requested()
+    {
+        return Err(Error::Interrupted(format!(
+            "the raceline solve, after {iterations} iterations"
+        )));
+    }
     let sstatus = match status {
         ApplicationReturnStatus::SolveSucceeded => SolveStatus::Optimal,
         ApplicationReturnStatus::SolvedToAcceptableLevel => SolveStatus::Acceptable,
-        ApplicationReturnStatus::UserRequestedStop => {
-            return Err(Error::Interrupted(format!(
-                "the raceline solve, after {iterations} iterations"
-            )));
-        }
         other => {
             return Err(Error::solver(
                 format!("{other:?}"),

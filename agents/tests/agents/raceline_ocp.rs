@@ -280,10 +280,11 @@ fn las_vegas_matches_the_reference_lap_times() {
     }
 }
 
-/// The paper's Yas Marina comparison (flat centre line, 8 m nodes here to keep the test
-/// short; the shipped `yas-lap` scenario's test holds it at 4 m with flying laps, and the 2 m
-/// figures are in BENCHMARKS.md): a seeded random GripMap between 0.75 and 1.0 against a
-/// uniform 0.75. The map can only help, and the gain lies near the paper's 5.2 %.
+/// The paper's Yas Marina comparison on the raw racetrack-database centre line (flat, not
+/// smoothed), at 16 m nodes: a seeded random GripMap between 0.75 and 1.0 against a uniform
+/// 0.75, both solutions KKT-checked. The map can only help. The paper's 5.2 % is held at the
+/// paper's finer set-up by the `yas-lap` scenario's test (4 m, smoothed line, flying laps), and
+/// the 2 m figures are in BENCHMARKS.md.
 #[test]
 fn yas_marina_gripmap_beats_uniform_075() {
     let Some(dir) = common::data_dir() else {
@@ -295,7 +296,7 @@ fn yas_marina_gripmap_beats_uniform_075() {
         griprace_env_core::track::io::load(&dir.join("racetrack_database/YasMarina.csv"), None)
             .unwrap();
     let opts = RacelineOptions {
-        ds: 8.0,
+        ds: 16.0,
         ..RacelineOptions::default()
     };
     let (uniform, map) = griprace_agents::raceline::yas_marina_maps(&track).unwrap();
@@ -305,7 +306,7 @@ fn yas_marina_gripmap_beats_uniform_075() {
     check_kkt(&b, &rb);
     let gain = 100.0 * (1.0 - b.lap_time / a.lap_time);
     eprintln!(
-        "Yas Marina (8 m): uniform 0.75 {:.3} s ({} it, {:.1} s), map {:.3} s ({} it, {:.1} s): gain {gain:.2} %",
+        "Yas Marina (16 m): uniform 0.75 {:.3} s ({} it, {:.1} s), map {:.3} s ({} it, {:.1} s): gain {gain:.2} %",
         a.lap_time, a.iterations, a.solve_time_s, b.lap_time, b.iterations, b.solve_time_s
     );
     assert!((2.0..12.0).contains(&gain), "gain {gain} %");

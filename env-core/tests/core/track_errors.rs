@@ -2,7 +2,7 @@
 
 use griprace_env_core::Error;
 use griprace_env_core::track::io::load;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A valid TUM 3D file of a flat circle (radius 100 m, 64 segments), as rows of 15 columns.
 fn circle_rows() -> Vec<Vec<f64>> {
@@ -41,10 +41,25 @@ fn circle_rows() -> Vec<Vec<f64>> {
 
 const HEADER: &str = "s_m,x_m,y_m,z_m,theta_rad,mu_rad,phi_rad,dtheta_radpm,dmu_radpm,dphi_radpm,w_tr_right_m,w_tr_left_m,omega_x_radpm,omega_y_radpm,omega_z_radpm";
 
-fn write(name: &str, header: &str, rows: &[Vec<String>]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("griprace-track-errors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
+/// A file written for one test, in a directory of its own that is removed when the value drops.
+struct Written {
+    _dir: tempfile::TempDir,
+    path: PathBuf,
+}
+
+impl std::ops::Deref for Written {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+fn write(name: &str, header: &str, rows: &[Vec<String>]) -> Written {
+    let dir = tempfile::Builder::new()
+        .prefix("griprace-track-errors-")
+        .tempdir()
+        .unwrap();
+    let path = dir.path().join(name);
     let mut text = String::from(header);
     text.push('\n');
     for r in rows {
@@ -52,7 +67,7 @@ fn write(name: &str, header: &str, rows: &[Vec<String>]) -> PathBuf {
         text.push('\n');
     }
     std::fs::write(&path, text).unwrap();
-    path
+    Written { _dir: dir, path }
 }
 
 fn as_text(rows: &[Vec<f64>]) -> Vec<Vec<String>> {
