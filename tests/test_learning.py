@@ -107,15 +107,21 @@ def test_learned_map_beats_its_prior_on_visited_cells(learned: dict):
     assert res["final_error"]["rmse_visited"] < res["initial_error"]["rmse_visited"]
 
 
-def test_sessions_are_deterministic(tiny: ScenarioCore, learned: dict):
-    # One lap attempt with the estimator in the loop, again (the Rust tests repeat whole
-    # sessions): the same result, maps and features, bit for bit.
+@pytest.fixture(scope="module")
+def evaluated(tiny: ScenarioCore) -> dict:
+    """``learning.evaluate`` of the 1-lap "learned" run (its session without features)."""
+    return learning.evaluate(tiny, runs=["learned"])
+
+
+def test_sessions_are_deterministic(learned: dict, evaluated: dict):
+    # One lap attempt with the estimator in the loop, again, by another path (evaluate, without
+    # the feature log; the Rust tests repeat whole sessions with their features): the same
+    # result and maps, bit for bit. Recording the features changes nothing of the session.
     first = learned
-    again = tiny.learn("learned", record_features=True)
+    again = evaluated["sessions"]["learned"]
     assert again["result"] == first["result"] and len(first["map_laps"]) >= 2
     assert np.array_equal(again["maps"], first["maps"])
-    for k, v in first["features"].items():
-        assert np.array_equal(again["features"][k], v, equal_nan=True), k
+    assert again["features"] is None
 
 
 class Recorder:
@@ -407,8 +413,8 @@ def test_cli_learn_and_dataset(tmp_path: Path, capsys, two_seeds):
     assert cli.main(["dataset", "--scenario", "no-such-scenario", "--out", str(npz)]) == 2
 
 
-def test_plot_learning(tiny: ScenarioCore, tmp_path: Path):
-    ev = learning.evaluate(tiny, runs=["learned"])
+def test_plot_learning(evaluated: dict, tmp_path: Path):
+    ev = evaluated
     fig = plot_learning(ev)
     path = tmp_path / "l.png"
     fig.savefig(path)
