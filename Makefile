@@ -21,17 +21,17 @@ demo: $(PY)
 ## Editable install with the test extras (a dev-profile extension: it shares the compiled
 ## dependencies with `cargo test`; `make demo` builds the release one); stubtest (mypy, in the
 ## test extra) checks the hand-written stubs _core.pyi against the compiled module
-## (bindings/python/stubtest-allowlist.txt: the accepted differences); then the Rust tests and
-## pytest side by side (each mostly on one core; the Rust output follows pytest's).
+## (bindings/python/stubtest-allowlist.txt: the accepted differences), then pytest, beside the
+## Rust tests (each mostly on one core; the Rust output follows pytest's).
 test: install-dev
-	$(PY) -m mypy.stubtest griprace._core --mypy-config-file bindings/python/stubtest.ini \
-		--allowlist bindings/python/stubtest-allowlist.txt
 	cargo test --workspace --no-run
 	@mkdir -p $(VENV)/logs
 	@cargo test --workspace > $(VENV)/logs/cargo-test.log 2>&1 & rust=$$!; \
+	$(PY) -m mypy.stubtest griprace._core --mypy-config-file bindings/python/stubtest.ini \
+		--allowlist bindings/python/stubtest-allowlist.txt; st=$$?; \
 	$(PY) -m pytest -q --durations=15 tests; py=$$?; \
 	wait $$rust; rc=$$?; echo "== cargo test --workspace (exit $$rc)"; \
-	cat $(VENV)/logs/cargo-test.log; [ $$py -eq 0 ] && [ $$rc -eq 0 ]
+	cat $(VENV)/logs/cargo-test.log; [ $$st -eq 0 ] && [ $$py -eq 0 ] && [ $$rc -eq 0 ]
 
 ## The editable install with the test extras (what `make test` runs on). A no-op while the stamp
 ## file is newer than every tracked file it builds from (`make -B install-dev` forces it).
