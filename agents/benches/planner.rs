@@ -2,6 +2,12 @@
 //! the TUM Las Vegas track at the ex2 overtake state, with the belief GripMap look-ups and
 //! without them (θ ≡ 1), interleaved in one run on one core: the overhead ratio (paper:
 //! 0.77 %) and the time per cycle (reference Python planner ≈ 115–120 ms on this machine).
+//! Then the paper's protocol, in closed loop: the ego of `oval-pack` (built-in oval) races the
+//! four cars of the pack for the scenario's 20 s, re-planning at its period, once with the
+//! GripMap belief and once with the one global grip model (θ ≡ 1, no look-ups); neither run
+//! spins, so both plan throughout. The mean and spread of its cycle times per variant, their
+//! ratio and the absolute overhead, at our 1200 × 30 samples and at the paper's 1000 × 40.
+//! (`lvms-outside-pass` does not serve: without the map the ego spins and stops planning.)
 //! Run: `cargo bench -p griprace-agents --bench planner`.
 
 #[path = "../../env-core/tests/core/common/mod.rs"]
@@ -10,15 +16,111 @@ mod common;
 use std::hint::black_box;
 use std::time::Instant;
 
+use griprace_agents::driver::PlannerAgent;
 use griprace_agents::planner::{
     EgoState, GripSource, Opponent, Planner, PlannerConfig, Prediction, RacingLine, bench,
 };
 use griprace_agents::raceline::Raceline;
+use griprace_agents::scenario::{self, Paths, Prepared, RunDriver};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
 use griprace_env_core::gripmap::{Grid, GripMap, Plateau, RefLine};
+use griprace_env_core::race_loop::{Flow, Observer, StepView};
 use griprace_env_core::track::io;
 
+/// Collects the wall-clock time of each planning cycle of one car's planner agent.
+struct CycleTimes {
+    car: usize,
+    seen: u64,
+    seconds: Vec<f64>,
+}
+
+impl Observer<RunDriver> for CycleTimes {
+    fn on_step(&mut self, step: &StepView<'_, RunDriver>) -> griprace_env_core::Result<Flow> {
+        let agent = step.drivers[self.car]
+            .as_any()
+            .and_then(|a| a.downcast_ref::<PlannerAgent>());
+        if let Some(a) = agent
+            && a.cycles() > self.seen
+        {
+            self.seen = a.cycles();
+            self.seconds.extend(a.last_cycle_seconds());
+        }
+        Ok(Flow::Continue)
+    }
+}
+
+/// Mean and standard deviation.
+fn mean_std(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let v = x.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, v.sqrt())
+}
+
+/// The closed-loop protocol (see the crate docs above): `oval-pack`'s runs "uniform" and
+/// "gripmap", the ego's planner at `v × n × 2` candidates of `points` points.
+fn closed_loop(v_samples: usize, n_samples: usize, points: usize) {
+    let mut sc = scenario::builtin("oval-pack").unwrap();
+    let ego = sc.cars.iter().position(|c| c.name == "ego").unwrap();
+    sc.cars[ego].planner.v_samples = v_samples;
+    sc.cars[ego].planner.n_samples = n_samples;
+    sc.cars[ego].planner.num_samples = points;
+    let candidates = sc.cars[ego].planner.candidates();
+    let duration = sc.duration;
+    let paths = Paths {
+        base: None,
+        data: None,
+    };
+    let p = Prepared::new(sc, &paths, None).unwrap();
+    // The two variants alternate, three times each, so that the VM's speed swings fall on both.
+    let runs = ["uniform", "gripmap"];
+    let mut ms: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    let mut ratios = Vec::new();
+    for _ in 0..3 {
+        let mut means = [0.0; 2];
+        for (k, run) in runs.iter().enumerate() {
+            let mut times = CycleTimes {
+                car: ego,
+                seen: 0,
+                seconds: Vec::new(),
+            };
+            let observers: &mut [&mut dyn Observer<RunDriver>] = &mut [&mut times];
+            p.run_with(run, Default::default(), observers, &mut |_| {})
+                .unwrap();
+            let x: Vec<f64> = times.seconds.iter().map(|t| t * 1e3).collect();
+            means[k] = mean_std(&x).0;
+            ms[k].extend(x);
+        }
+        ratios.push(means[1] / means[0]);
+    }
+    let (u, g) = (mean_std(&ms[0]), mean_std(&ms[1]));
+    println!(
+        "closed loop, {candidates} × {points}, {duration} s simulated × 3 alternations: one global \
+         model (θ ≡ 1) {:.3} ± {:.3} ms over {} cycles, GripMap belief {:.3} ± {:.3} ms over {} \
+         cycles; GripMap / global {:.4} ({:+.2} %, {:+.0} µs per cycle; per alternation {}; \
+         paper +0.77 %). The two runs drive different trajectories: this includes the \
+         situations' difference.",
+        u.0,
+        u.1,
+        ms[0].len(),
+        g.0,
+        g.1,
+        ms[1].len(),
+        g.0 / u.0,
+        100.0 * (g.0 / u.0 - 1.0),
+        1e3 * (g.0 - u.0),
+        ratios
+            .iter()
+            .map(|r| format!("{r:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
 fn main() {
+    closed_loop(40, 15, 30);
+    // The paper's 1000 candidates × 40 points (20 end speeds × 25 offsets × 2 sets).
+    closed_loop(20, 25, 40);
     let Some(dir) = common::data_dir() else {
         return;
     };

@@ -226,6 +226,9 @@ pub struct PlannerAgent {
     last_age: f64,
     /// Planning cycles run.
     cycles: u64,
+    /// Wall-clock time of the last planning cycle \[s\] (what a closed-loop timing reads;
+    /// never part of a result).
+    last_cycle_s: Option<f64>,
 }
 
 impl PlannerAgent {
@@ -272,6 +275,7 @@ impl PlannerAgent {
             plan_time: None,
             last_age: 0.0,
             cycles: 0,
+            last_cycle_s: None,
         })
     }
 
@@ -315,6 +319,13 @@ impl PlannerAgent {
         self.cycles
     }
 
+    /// Wall-clock time of the last planning cycle (opponent predictions and the planner's
+    /// cycle) \[s\]; `None` before the first. For closed-loop timing (the planner bench);
+    /// nothing simulated depends on it.
+    pub fn last_cycle_seconds(&self) -> Option<f64> {
+        self.last_cycle_s
+    }
+
     /// The opponent predictions of the last planning cycle.
     pub fn opponents(&self) -> &[Opponent] {
         &self.opponents
@@ -331,6 +342,7 @@ impl PlannerAgent {
         self.plan_time = None;
         self.last_age = 0.0;
         self.cycles = 0;
+        self.last_cycle_s = None;
         self.opponents.clear();
         self.tracker.as_tracker().reset();
     }
@@ -390,6 +402,7 @@ impl PlannerAgent {
 
     /// One planning cycle from the car's current state (`sig`).
     fn replan(&mut self, view: &DriverView<'_>, sig: &CarSignals) -> Result<()> {
+        let start = std::time::Instant::now();
         let car = view.car();
         let track = view.track();
         let length = track.length();
@@ -451,6 +464,7 @@ impl PlannerAgent {
             .plan(&ego, &self.opponents, grip)
             .map_err(|e| e.context(format!("agent (car {car})")))?;
         self.cycles += 1;
+        self.last_cycle_s = Some(start.elapsed().as_secs_f64());
         Ok(())
     }
 }
