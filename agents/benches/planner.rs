@@ -181,6 +181,50 @@ fn main() {
         100.0 * (m.overhead_ratio - 1.0)
     );
 
+    // The paired figure's spread, at ours and at the paper's 1000 × 40 (20 end speeds × 25
+    // offsets × 2 sets): three more runs of the same paired measurement each.
+    for (v_samples, n_samples, num_samples) in [(40, 15, 30), (20, 25, 40)] {
+        let c = PlannerConfig {
+            v_samples,
+            n_samples,
+            num_samples,
+            ..cfg.clone()
+        };
+        let rl = RacingLine::new(&track, &line).unwrap();
+        let gg = GgLookup::new(&tables, 0.0, Edge::Clamp).unwrap();
+        let mut q = Planner::new(&track, rl, gg, 1.93, 4.88, c.clone()).unwrap();
+        let runs: Vec<bench::PlannerBench> = (0..3)
+            .map(|_| {
+                bench::time_cycles(
+                    &mut q,
+                    &map,
+                    &ego,
+                    &opp,
+                    41,
+                    10,
+                    c.candidates(),
+                    num_samples,
+                )
+                .unwrap()
+            })
+            .collect();
+        let show = |f: &dyn Fn(&bench::PlannerBench) -> String| {
+            runs.iter().map(f).collect::<Vec<_>>().join(", ")
+        };
+        println!(
+            "paired, {} × {num_samples}, 3 runs: with GripMap {} ms, without {} ms, overhead {} \
+             ({} µs per cycle)",
+            c.candidates(),
+            show(&|b| format!("{:.3}", b.cycle_ms_with_gripmap)),
+            show(&|b| format!("{:.3}", b.cycle_ms_without_gripmap)),
+            show(&|b| format!("{:+.2} %", 100.0 * (b.overhead_ratio - 1.0))),
+            show(&|b| format!(
+                "{:+.0}",
+                1e3 * (b.cycle_ms_with_gripmap - b.cycle_ms_without_gripmap)
+            )),
+        );
+    }
+
     // The rayon-parallel mode on a larger sampling (80 end speeds × 30 offsets × 2 sets).
     let big = PlannerConfig {
         v_samples: 80,
