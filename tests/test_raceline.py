@@ -78,23 +78,18 @@ def test_bad_input_raises(gg_dir, tmp_path):
         griprace.optimize_raceline(track, gg_dir, fixed_path=np.zeros(7), ds=4.0)
 
 
-def test_cli_raceline_json(gg_dir, tmp_path):
-    out = tmp_path / "r.csv"
+def _cli_ring(gg_dir, out, *options: str) -> dict:
+    """``griprace raceline ring --gg GG --ds 5 OPTIONS --out OUT --json``: its JSON summary."""
     proc = run_cli(
-        "raceline",
-        "ring",
-        "--gg",
-        str(gg_dir),
-        "--ds",
-        "5",
-        "--fixed-path",
-        "0",
-        "--out",
-        str(out),
-        "--json",
+        "raceline", "ring", "--gg", str(gg_dir), "--ds", "5", *options, "--out", str(out), "--json"
     )
     assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
+    return json.loads(proc.stdout)
+
+
+def test_cli_raceline_json(gg_dir, tmp_path):
+    out = tmp_path / "r.csv"
+    summary = _cli_ring(gg_dir, out, "--fixed-path", "0")
     for key in ("lap_time_s", "status", "iterations", "solve_time_s"):
         assert key in summary
     assert summary["status"] == "fixed_path" and out.is_file()
@@ -140,21 +135,7 @@ def test_cli_raceline_ocp_with_gripmap(gg_dir, tmp_path):
     gm_file = tmp_path / "gm.json"
     griprace.GripMap.uniform(track, 200, 8, 0.8, w_max=8.0).save(gm_file)
     out = tmp_path / "r.csv"
-    proc = run_cli(
-        "raceline",
-        "ring",
-        "--gg",
-        str(gg_dir),
-        "--ds",
-        "5",
-        "--gripmap",
-        str(gm_file),
-        "--out",
-        str(out),
-        "--json",
-    )
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
+    summary = _cli_ring(gg_dir, out, "--gripmap", str(gm_file))
     assert summary["status"] in ("optimal", "acceptable")
     assert summary["iterations"] > 0 and summary["solve_time_s"] > 0
     full = griprace.optimize_raceline(track, gg_dir, ds=5.0)

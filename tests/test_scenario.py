@@ -178,7 +178,8 @@ def test_cli_runs_a_variant_with_flying_laps(tmp_path):
     """yas-lap's built-in road-course variant (no data needed): the offline raceline and a
     flying lap under each belief; the variant is named in the JSON and the output files. The
     GripMap's lap is faster offline and on the ground truth, and neither run spins. The file
-    with 8 m raceline nodes instead of its 4 m (the 4 m result is the Rust tests')."""
+    with 8 m raceline nodes instead of its 4 m (the 4 m comparison, on the real Yas Marina data,
+    is the Rust scenario test's)."""
     text = (REPO / "tracks" / "scenarios" / "yas-lap.toml").read_text()
     assert "\nds = 4.0\n" in text
     path = tmp_path / "yas-lap.toml"
