@@ -90,13 +90,19 @@ def test_each_shipped_scenario_and_variant_loads_and_runs_briefly(tmp_path):
 
 
 def test_lvms_outside_pass_shows_the_papers_result(lvms_result):
+    """The paper's thresholds: without the map a spin and plans above 1.4 of the true grip; with
+    it plans within 1.0, no spin, the corner entered at least 3 m/s slower, lower on the banking
+    and still behind the defender; the scenario's own expectations agree."""
     runs = {r["belief"]: r for r in lvms_result["runs"]}
     u, g = runs["uniform"], runs["gripmap"]
-    assert u["spun"] or u["peak_true_utilisation"] > 1.3, u
-    assert not g["spun"] and g["peak_true_utilisation"] <= 1.0, g
-    assert u["turn_n_min"] < g["turn_n_min"]  # without the map it went out into the dust
-    # The paper's measure (> 1.4 there): what the plans demanded of the true grip.
-    assert u["peak_planned_true_utilisation"] > 1.3 >= 1.0 >= g["peak_planned_true_utilisation"]
+    assert u["spun"] and u["peak_planned_true_utilisation"] > 1.4, u
+    assert not g["spun"] and g["peak_planned_true_utilisation"] <= 1.0, g
+    assert g["peak_true_utilisation"] <= 1.0, g
+    assert u["entry_speed_mps"] - g["entry_speed_mps"] >= 3.0, (u, g)
+    assert g["turn_n_mean"] >= u["turn_n_mean"] + 1.0, (u, g)
+    assert not g["passed"], g
+    verdicts = Scenario.load("lvms-outside-pass").check(lvms_result)
+    assert verdicts and all(v["holds"] for v in verdicts), verdicts
 
 
 def _need_data() -> None:

@@ -5,6 +5,16 @@
 use griprace_agents::scenario::{self, Paths, Prepared};
 use std::time::Instant;
 
+/// The runs the test checks in CI (fast, on the built-in tracks): `"ci": true` (the others false).
+const CI: &[&str] = &[
+    "grip-learning/none",
+    "lvms-outside-pass/gripmap",
+    "lvms-outside-pass/uniform",
+    "oval-pack/cautious",
+    "road-course-overtake/gripmap",
+    "road-course-overtake/uniform",
+];
+
 const TIMED: &[&str] = &[
     "offline_solve_time_s",
     "cycle_ms_with_gripmap",
@@ -61,6 +71,7 @@ fn main() {
                 o.remove("laps");
             }
             let mut e = serde_json::Map::new();
+            e.insert("ci".into(), CI.contains(&key.as_str()).into());
             e.insert("hash".into(), fnv(&full).into());
             e.insert("metrics".into(), m);
             e.insert("secs".into(), t.elapsed().as_secs_f64().into());

@@ -1,7 +1,7 @@
 //! Runs a scenario from Rust and prints each run's metrics (no logs) as one JSON line:
 //! `cargo run --release -p griprace-agents --example scenario -- NAME_OR_FILE [--variant V]
-//! [--truth-seed N] [RUN ...]` (`--truth-seed`: the random-field ground truth's seed, another
-//! road with the same statistics). A learning scenario (`[learning]`) prints each run's session
+//! [--truth-seed N] [--logs] [RUN ...]` (`--truth-seed`: the random-field ground truth's seed,
+//! another road with the same statistics; `--logs`: with the cars' logs). A learning scenario (`[learning]`) prints each run's session
 //! instead.
 //! `data:` tracks are read from `$GRIPRACE_DATA` (default `../shared/data`).
 
@@ -11,6 +11,9 @@ use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
+    // `--logs`: keep the cars' logs in the output.
+    let logs = args.iter().any(|a| a == "--logs");
+    args.retain(|a| a != "--logs");
     let variant = match args.iter().position(|a| a == "--variant") {
         Some(k) if k + 1 < args.len() => Some(args.drain(k..k + 2).nth(1).unwrap_or_default()),
         Some(_) => return Err("--variant needs a name".into()),
@@ -66,7 +69,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         let mut r = prepared.run(run, &mut |_| {})?;
-        r.cars.clear();
+        if !logs {
+            r.cars.clear();
+        }
         println!("{}", serde_json::to_string(&r)?);
     }
     Ok(())

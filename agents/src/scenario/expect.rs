@@ -40,6 +40,10 @@ pub struct Condition {
     /// itself (e.g. a lap time against the no-GripMap run's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ratio_to: Option<String>,
+    /// Bound the difference of the metric minus the same metric of this run (e.g. an entry
+    /// speed against the no-GripMap run's: `diff_to = "uniform"`, `max = -3`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diff_to: Option<String>,
 }
 
 /// One `[[expect]]` table: a run and either one condition (`metric`, …) or `any` of several.
@@ -66,6 +70,9 @@ pub struct ExpectDef {
     /// Ratio to another run's value, for a single condition ([`Condition::ratio_to`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ratio_to: Option<String>,
+    /// Difference to another run's value, for a single condition ([`Condition::diff_to`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diff_to: Option<String>,
     /// Alternatives: the expectation holds if any holds.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub any: Vec<Condition>,
@@ -80,9 +87,15 @@ impl Condition {
             )));
         }
         let bounds = self.min.is_some() || self.max.is_some();
-        if bounds == self.is.is_some() || (self.ratio_to.is_some() && !bounds) {
+        let relative = self.ratio_to.is_some() || self.diff_to.is_some();
+        if bounds == self.is.is_some() || (relative && !bounds) {
             return Err(Error::invalid(format!(
                 "{what}: give `min` and/or `max` (a number) or `is` (a flag), not both or neither"
+            )));
+        }
+        if self.ratio_to.is_some() && self.diff_to.is_some() {
+            return Err(Error::invalid(format!(
+                "{what}: give `ratio_to` or `diff_to`, not both"
             )));
         }
         for (k, v) in [("min", self.min), ("max", self.max)] {
@@ -95,28 +108,39 @@ impl Condition {
         Ok(())
     }
 
-    /// `None` when it holds, else what the result showed (`other`: the `ratio_to` run's
-    /// result).
+    /// The other run of a relative condition (`ratio_to` or `diff_to`).
+    pub fn other_run(&self) -> Option<&String> {
+        self.ratio_to.as_ref().or(self.diff_to.as_ref())
+    }
+
+    /// `None` when it holds, else what the result showed (`other`: the `ratio_to` or
+    /// `diff_to` run's result).
     fn failure(&self, r: &serde_json::Value, other: Option<&serde_json::Value>) -> Option<String> {
-        if let Some(name) = &self.ratio_to {
+        if let Some(name) = self.other_run() {
+            let ratio = self.ratio_to.is_some();
             let a = r.get(&self.metric).and_then(|x| x.as_f64());
             let b = other
                 .and_then(|o| o.get(&self.metric))
                 .and_then(|x| x.as_f64());
+            let (op, word) = if ratio {
+                ("/", "ratio")
+            } else {
+                ("−", "difference")
+            };
             return match (a, b) {
-                (Some(a), Some(b)) if b != 0.0 => {
-                    let q = a / b;
+                (Some(a), Some(b)) if !ratio || b != 0.0 => {
+                    let q = if ratio { a / b } else { a - b };
                     let holds = self.min.is_none_or(|m| q >= m) && self.max.is_none_or(|m| q <= m);
                     (!holds).then(|| {
                         format!(
-                            "{} / {name}'s = {q:.4} (expected {})",
+                            "{} {op} {name}'s = {q:.4} (expected {})",
                             self.metric,
                             self.describe()
                         )
                     })
                 }
                 _ => Some(format!(
-                    "{} has no ratio to {name}'s ({a:?} / {b:?})",
+                    "{} has no {word} to {name}'s ({a:?} {op} {b:?})",
                     self.metric
                 )),
             };
@@ -161,6 +185,7 @@ impl ExpectDef {
                 max: self.max,
                 is: self.is,
                 ratio_to: self.ratio_to.clone(),
+                diff_to: self.diff_to.clone(),
             }],
             None => self.any.clone(),
         }
@@ -175,7 +200,8 @@ impl ExpectDef {
         let parts = self.min.is_some()
             || self.max.is_some()
             || self.is.is_some()
-            || self.ratio_to.is_some();
+            || self.ratio_to.is_some()
+            || self.diff_to.is_some();
         let alternatives = !self.any.is_empty();
         if single == alternatives || (alternatives && parts) {
             return Err(Error::invalid(format!(
@@ -189,9 +215,10 @@ impl ExpectDef {
                 format!("{what}.any[{j}]")
             };
             c.validate(&w)?;
-            if let Some(r) = &c.ratio_to {
-                sc.run_def(r)
-                    .map_err(|e| e.context(format!("{w}.ratio_to")))?;
+            for (key, r) in [("ratio_to", &c.ratio_to), ("diff_to", &c.diff_to)] {
+                if let Some(r) = r {
+                    sc.run_def(r).map_err(|e| e.context(format!("{w}.{key}")))?;
+                }
             }
         }
         Ok(())
@@ -243,7 +270,7 @@ impl Scenario {
             let v = metrics_of(r)?;
             let mut fails = Vec::new();
             for c in e.conditions() {
-                let other = match &c.ratio_to {
+                let other = match c.other_run() {
                     Some(n) => match results.iter().find(|r| &r.belief == n) {
                         Some(o) => Some(metrics_of(o)?),
                         None => None,

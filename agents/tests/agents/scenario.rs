@@ -17,38 +17,44 @@ fn prepared(name: &str) -> Prepared {
     Prepared::new(scenario::builtin(name).unwrap(), &paths(), None).unwrap()
 }
 
-/// Runs `uniform` and `gripmap` of a Las Vegas scenario and checks the paper's result:
-/// without the map the ego spins (or exceeds 1.3 true utilisation) and its plans demand > 1.3
-/// of the true grip (the paper: > 1.4); with it neither exceeds 1.0 and it does not spin; and
-/// without the map it went farther out into the dust.
+/// Runs `uniform` and `gripmap` of a Las Vegas scenario and checks the paper's result with the
+/// paper's thresholds: without the map the ego spins and its plans demand more than 1.4 of the
+/// true grip; with it its plans stay within 1.0 of the true grip, it does not spin, enters the
+/// corner at least 3 m/s slower, keeps at least 1 m lower on the banking (farther inside) and
+/// stays behind the defender. The scenario's own `[[expect]]` tables agree.
 fn papers_result(p: Prepared) -> (scenario::RunResult, scenario::RunResult) {
     let u = p.run("uniform", &mut |_| {}).unwrap();
     let g = p.run("gripmap", &mut |_| {}).unwrap();
+    let summary = |r: &scenario::RunResult| {
+        format!(
+            "spun {} planned-true {:.3} delivered {:.3} entry {:?} n_mean {:?} passed {}",
+            r.spun,
+            r.peak_planned_true_utilisation,
+            r.peak_true_utilisation,
+            r.entry_speed_mps,
+            r.turn_n_mean,
+            r.passed
+        )
+    };
+    let why = format!("uniform: {}; gripmap: {}", summary(&u), summary(&g));
+    assert!(u.spun && u.peak_planned_true_utilisation > 1.4, "{why}");
     assert!(
-        u.spun || u.peak_true_utilisation > 1.3,
-        "uniform: spun {} peak {}",
-        u.spun,
-        u.peak_true_utilisation
+        !g.spun && g.peak_planned_true_utilisation <= 1.0 && g.peak_true_utilisation <= 1.0,
+        "{why}"
     );
+    let slower = u.entry_speed_mps.unwrap() - g.entry_speed_mps.unwrap();
+    assert!(slower >= 3.0, "{why}");
     assert!(
-        !g.spun && g.peak_true_utilisation <= 1.0,
-        "gripmap: spun {} peak {}",
-        g.spun,
-        g.peak_true_utilisation
+        g.turn_n_mean.unwrap() >= u.turn_n_mean.unwrap() + 1.0,
+        "{why}"
     );
-    assert!(
-        u.peak_planned_true_utilisation > 1.3 && g.peak_planned_true_utilisation <= 1.0,
-        "planned true utilisation: uniform {} gripmap {}",
-        u.peak_planned_true_utilisation,
-        g.peak_planned_true_utilisation
-    );
-    assert!(u.turn_n_min.unwrap() < g.turn_n_min.unwrap());
+    assert!(!g.passed, "{why}");
+    let verdict = p.scenario().check(&[u.clone(), g.clone()]).unwrap();
+    assert!(verdict.iter().all(|o| o.holds), "{verdict:?}");
     (u, g)
 }
 
-/// The paper's Las Vegas incident on the built-in oval: without the GripMap the ego tries the
-/// dusty outside and spins (or exceeds 1.3 true utilisation); with it the ego stays within the
-/// limits (≤ 1.0) and does not spin.
+/// The paper's Las Vegas incident on the built-in oval (see [`papers_result`]).
 #[test]
 fn lvms_outside_pass_shows_the_papers_result() {
     let (u, g) = papers_result(prepared("lvms-outside-pass"));

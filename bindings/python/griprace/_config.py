@@ -111,6 +111,9 @@ class PlateauSpec(_PlateauSpecRequired, total=False):
     cell_n: float
     #: Cell length along s [m]. Default: ``2.0``.
     cell_s: float
+    #: Lateral offset of the plateau's centre from the line the map is built around [m] (0; e.g. a
+    #: plateau over the low line and the inside of an oval). Default: ``0.0``.
+    center: float
     #: Width of the transition to the floor [m]. Default: ``4.0``.
     falloff: float
     #: θ far from it. Default: ``0.65``.
@@ -182,7 +185,8 @@ class ObsOptions(TypedDict, total=False):
 class PlannerConfig(TypedDict, total=False):
     """Every parameter of the planner; the defaults are the reference's (those of all the shipped
     experiments of the reference's sampling planner, see ARCHITECTURE.md, References) plus our
-    GripMap, collision and seam extensions."""
+    GripMap, collision and seam extensions, with one departure: the GripMap paper's soft grip cost
+    replaces the reference's hard friction filter (``friction_filter = false``)."""
 
     #: Drop candidates whose footprint overlaps a predicted opponent's (soft: the one with the
     #: fewest overlapping samples survives). Default: ``True``.
@@ -193,7 +197,9 @@ class PlannerConfig(TypedDict, total=False):
     #: Default: ``False``.
     friction_2d: bool
     #: Drop candidates that exceed the θ-scaled limits plus ``gg_abs_margin`` anywhere (the
-    #: reference's friction check; soft: the least-violating one survives). Default: ``True``.
+    #: reference planner's hard friction filter instead of the paper's soft cost; soft in the
+    #: fallback sense: if none passes, the least-violating one survives). Off by default. Default:
+    #: ``False``.
     friction_filter: bool
     #: Absolute margin added to the limits in the friction filter [m/s²]. Default: ``0.8``.
     gg_abs_margin: float
@@ -228,9 +234,15 @@ class PlannerConfig(TypedDict, total=False):
     v_max: float
     #: Longitudinal end speeds (the last one is the racing line's). Default: ``40``.
     v_samples: int
-    #: Weight of the grip-overuse cost ``Σ max(0, u − 1)² Δt`` (u: the θ-scaled diamond norm
-    #: ``((|ã_x|/θ|a_x,min|)^p + (|ã_y|/θ a_y,max)^p)^{1/p}``; the power-limited a_x,max is left to
-    #: the friction filter). Default: ``1000.0``.
+    #: Weight of the grip-overuse cost ``J_grip = w_grip · Σ max(0, u − 1) Δt``, the paper's soft
+    #: constraint (Werner et al., GripMap: the acceleration checks move "from a strict feasibility
+    #: filter to a soft-constraint term in the cost function"). ``u`` is the θ-scaled utilisation of
+    #: ``utilisation_diamond``: the tyre diamond
+    #: ``((|ã_x|/θ|a_x,min|)^p + (|ã_y|/θ a_y,max)^p)^{1/p}`` and the drive limit ``ã_x/θ a_x,max``,
+    #: whichever is larger. The penalty is linear in the excess (an exact penalty: a candidate
+    #: within the limits wins unless the other terms gain more than ``w_grip`` per unit of
+    #: overuse-seconds; a quadratic one would make small excesses nearly free). The default comes
+    #: from a sweep, see docs/planner.md. Default: ``10000.0``.
     w_grip: float
     #: Weight of the lateral deviation from the racing line [1/m²]. Default: ``0.1``.
     w_n: float
@@ -320,6 +332,6 @@ class EnvOptions(TypedDict, total=False):
     #: A built-in track name or a track file. Default: ``"lvms_oval"``.
     track: str
     #: The ground-truth GripMap (a plateau: θ 1 along the racing line, 0.65 outside). Default:
-    #: ``{"kind": "plateau", "cell_n": 0.25, "cell_s": 2.0, "falloff": 4.0, "floor": 0.65,
-    #: "half_width": 3.0, "peak": 1.0}``.
+    #: ``{"kind": "plateau", "cell_n": 0.25, "cell_s": 2.0, "center": 0.0, "falloff": 4.0, "floor":
+    #: 0.65, "half_width": 3.0, "peak": 1.0}``.
     truth: MapSpec

@@ -18,6 +18,15 @@ pub struct RefLine {
 }
 
 impl RefLine {
+    /// The same line moved by `dn` metres across (`n_ref(s) + dn`).
+    pub fn shifted(&self, dn: f64) -> Self {
+        RefLine {
+            s: self.s.clone(),
+            n: self.n.iter().map(|n| n + dn).collect(),
+            length: self.length,
+        }
+    }
+
     /// `n_ref(s) = n` everywhere.
     pub fn constant(n: f64) -> Self {
         RefLine {

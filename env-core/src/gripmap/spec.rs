@@ -105,6 +105,10 @@ pub struct PlateauSpec {
     /// Width of the transition to the floor [m] (4).
     #[serde(default = "four")]
     pub falloff: f64,
+    /// Lateral offset of the plateau's centre from the line the map is built around [m] (0;
+    /// e.g. a plateau over the low line and the inside of an oval).
+    #[serde(default)]
+    pub center: f64,
     /// Zones painted over the map.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub zones: Vec<ZoneSpec>,
@@ -191,6 +195,7 @@ impl MapSpec {
             floor: 0.65,
             half_width: 3.0,
             falloff: 4.0,
+            center: 0.0,
             zones: Vec::new(),
             cell_s: 2.0,
             cell_n: 0.25,
@@ -255,7 +260,13 @@ impl MapSpec {
                     half_width: p.half_width,
                     falloff: p.falloff,
                 };
-                GripMap::plateau(grid(p.cell_s, p.cell_n)?, n_ref, &pl)?
+                if !(p.center.is_finite() && p.center.abs() <= 100.0) {
+                    return Err(Error::invalid(format!(
+                        "{what}.center = {} must lie in [-100, 100] m",
+                        p.center
+                    )));
+                }
+                GripMap::plateau(grid(p.cell_s, p.cell_n)?, &n_ref.shifted(p.center), &pl)?
             }
             MapSpec::RandomField(r) => {
                 let rf = RandomField {

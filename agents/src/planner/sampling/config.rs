@@ -6,7 +6,8 @@ use griprace_env_core::error::{Error, Result};
 
 /// Every parameter of the planner; the defaults are the reference's (those of all the shipped
 /// experiments of the reference's sampling planner, see ARCHITECTURE.md, References) plus our
-/// GripMap, collision and seam extensions.
+/// GripMap, collision and seam extensions, with one departure: the GripMap paper's soft grip
+/// cost replaces the reference's hard friction filter (`friction_filter = false`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
@@ -44,12 +45,19 @@ pub struct PlannerConfig {
     pub k_s: f64,
     /// Lateral decay of the proximity cost [1/m²].
     pub k_n: f64,
-    /// Weight of the grip-overuse cost `Σ max(0, u − 1)² Δt` (u: the θ-scaled diamond norm
-    /// `((|ã_x|/θ|a_x,min|)^p + (|ã_y|/θ a_y,max)^p)^{1/p}`; the power-limited a_x,max is left
-    /// to the friction filter).
+    /// Weight of the grip-overuse cost `J_grip = w_grip · Σ max(0, u − 1) Δt`, the paper's
+    /// soft constraint (Werner et al., GripMap: the acceleration checks move "from a
+    /// strict feasibility filter to a soft-constraint term in the cost function"). `u` is the
+    /// θ-scaled utilisation of `utilisation_diamond`: the tyre diamond
+    /// `((|ã_x|/θ|a_x,min|)^p + (|ã_y|/θ a_y,max)^p)^{1/p}` and the drive limit
+    /// `ã_x/θ a_x,max`, whichever is larger. The penalty is linear in the excess (an exact
+    /// penalty: a candidate within the limits wins unless the other terms gain more than
+    /// `w_grip` per unit of overuse-seconds; a quadratic one would make small excesses nearly
+    /// free). The default comes from a sweep, see docs/planner.md.
     pub w_grip: f64,
     /// Drop candidates that exceed the θ-scaled limits plus `gg_abs_margin` anywhere (the
-    /// reference's friction check; soft: the least-violating one survives).
+    /// reference planner's hard friction filter instead of the paper's soft cost; soft in the
+    /// fallback sense: if none passes, the least-violating one survives). Off by default.
     pub friction_filter: bool,
     /// The reference's 2D friction check (ã = a, g̃ = g) instead of the 3D apparent accelerations.
     pub friction_2d: bool,
@@ -82,8 +90,8 @@ impl Default for PlannerConfig {
             w_p: 5000.0,
             k_s: 0.015,
             k_n: 0.5,
-            w_grip: 1000.0,
-            friction_filter: true,
+            w_grip: 10000.0,
+            friction_filter: false,
             friction_2d: false,
             collision_check: true,
             collision_margin: 0.3,

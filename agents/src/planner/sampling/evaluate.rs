@@ -243,7 +243,7 @@ impl Planner {
                         st.j_grip = f64::INFINITY;
                         state[l] = 1;
                     } else if !last {
-                        st.j_grip += cfg.w_grip * over * over * dt;
+                        st.j_grip += cfg.w_grip * over * dt;
                     }
                 }
             }

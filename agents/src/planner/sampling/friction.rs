@@ -89,8 +89,8 @@ impl Planner {
 
     /// One point's friction test under the θ-scaled limits: `(measure, overuse)`, the measure
     /// `−gg_abs_margin` inside the limits, else the largest excess over them plus the margin
-    /// (the reference's test; > 0 fails the filter), the overuse `max(0, u − 1)` of the tyre
-    /// diamond. No trigonometry, and no look-up or power inside the inscribed L1 diamond at the
+    /// (the reference's test; > 0 fails the filter), the overuse `max(0, u − 1)` of the
+    /// utilisation `u` (tyre diamond and drive limit, as `utilisation_diamond`). No trigonometry, and no look-up or power inside the inscribed L1 diamond at the
     /// map's smallest θ.
     #[inline(always)]
     fn friction_point(
@@ -140,13 +140,14 @@ impl Planner {
             // u ≤ 1: inside the limits, so inside them plus the margin too.
             return (-m, 0.0);
         }
-        // Grip overuse is the tyres' diamond only: a_x,max is power-limited at speed, and
-        // asking for more power than there is uses no grip.
-        let over = if xp + yp > 1.0 {
-            (xp + yp).powf(1.0 / base.p) - 1.0
+        // The overuse of the utilisation measure (`utilisation_diamond`): the tyre diamond and
+        // the θ-scaled drive limit a_x,max (power at speed), whichever is exceeded more.
+        let norm = if xp + yp > 1.0 {
+            (xp + yp).powf(1.0 / base.p)
         } else {
             0.0
         };
+        let over = norm.max(drive) - 1.0;
         // The reference's test with the absolute margin.
         let ry_p = if y >= b { 1.0 } else { yp };
         let avail = a * (1.0 - ry_p).max(1e-3).powf(1.0 / base.p);
@@ -177,7 +178,7 @@ impl Planner {
                 return (friction, f64::INFINITY);
             }
             if j + 1 < nt {
-                j_grip += cfg.w_grip * over * over * self.dt(j);
+                j_grip += cfg.w_grip * over * self.dt(j);
             }
         }
         (friction, j_grip)
