@@ -41,7 +41,8 @@ def main() -> None:
     if not args.no_tum and default_data_dir() is not None:
         variants.append("tum")
     rows: dict[str | None, list[tuple[float, dict[str, dict]]]] = {v: [] for v in variants}
-    print(f"{'track':6} {'w_grip':>8} | uniform: planned-true spun entry | gripmap: planned-true spun entry")
+    head = "uniform: planned-true spun entry | gripmap: planned-true spun entry"
+    print(f"{'track':6} {'w_grip':>8} | {head}")
     for v in variants:
         for w in WEIGHTS:
             sc = Scenario.from_toml(with_weight(text, w), str(SCENARIO), SCENARIO.parent, None, v)
@@ -51,7 +52,8 @@ def main() -> None:
             print(
                 f"{v or 'oval':6} {w:8g} | {u['peak_planned_true_utilisation']:8.3f} "
                 f"{u['spun']!s:5} {u['entry_speed_mps']:6.2f} | "
-                f"{g['peak_planned_true_utilisation']:8.3f} {g['spun']!s:5} {g['entry_speed_mps']:6.2f}"
+                f"{g['peak_planned_true_utilisation']:8.3f} {g['spun']!s:5} "
+                f"{g['entry_speed_mps']:6.2f}"
             )
     import matplotlib
 
@@ -66,18 +68,29 @@ def main() -> None:
             spun = [r[run]["spun"] for _, r in rows[v]]
             label = f"{v or 'oval'} {run}"
             ax.plot(xs, ys, ls=ls, color=f"C{k}", marker="o", label=label)
-            ax.scatter([x for x, s in zip(xs, spun) if s], [y for y, s in zip(ys, spun) if s],
-                       marker="x", s=80, color="k", zorder=3)
+            hit = [(x, y) for x, y, s in zip(xs, ys, spun, strict=True) if s]
+            ax.scatter(
+                [x for x, _ in hit], [y for _, y in hit], marker="x", s=80, color="k", zorder=3
+            )
         dv = [r["gripmap"]["entry_speed_mps"] - r["uniform"]["entry_speed_mps"] for _, r in rows[v]]
         bx.plot(xs, dv, color=f"C{k}", marker="o", label=v or "oval")
     ax.axhline(1.4, color="k", ls=":", lw=0.9)
     ax.axhline(1.0, color="k", ls=":", lw=0.9)
-    ax.set(xscale="log", xlabel="w_grip (0 drawn at 1)", ylabel="peak planned utilisation on the truth",
-           title="chosen plans' demand on the true grip (x: spun)")
+    xlabel = "w_grip (0 drawn at 1)"
+    ax.set(
+        xscale="log",
+        xlabel=xlabel,
+        ylabel="peak planned utilisation on the truth",
+        title="chosen plans' demand on the true grip (x: spun)",
+    )
     ax.legend(fontsize=8)
     bx.axhline(-3.0, color="k", ls=":", lw=0.9)
-    bx.set(xscale="log", xlabel="w_grip (0 drawn at 1)", ylabel="entry speed, gripmap − uniform [m/s]",
-           title="corner-entry speed with the map vs without")
+    bx.set(
+        xscale="log",
+        xlabel=xlabel,
+        ylabel="entry speed, gripmap − uniform [m/s]",
+        title="corner-entry speed with the map vs without",
+    )
     bx.legend(fontsize=8)
     fig.tight_layout()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

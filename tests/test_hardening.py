@@ -309,7 +309,7 @@ def test_two_cars_on_one_spot_are_refused(tmp_path):
     with pytest.raises(ValueError, match="overlaps"):
         load_text(
             tmp_path,
-            edited("start = { s = 1390.0, n = 6.5", "start = { s = 1345.0, n = 6.5"),
+            edited("start = { s = 1365.0, n = 6.5", "start = { s = 1345.0, n = 6.5"),
         )
 
 

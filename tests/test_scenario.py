@@ -420,9 +420,9 @@ def test_cli_driver_option_runs_the_lane_keeper(tmp_path):
 
 def test_expectations_are_the_files_and_checked_in_rust(lvms_result):
     sc = Scenario.load("lvms-outside-pass")
-    assert sc.kind == "race" and len(sc.expectations) == 5
+    assert sc.kind == "race" and len(sc.expectations) == 8
     verdicts = sc.check(lvms_result)
-    assert len(verdicts) == 5 and all(v["holds"] for v in verdicts), verdicts
+    assert len(verdicts) == 8 and all(v["holds"] for v in verdicts), verdicts
     # Flip a result: the check names what failed.
     bad = json.loads(json.dumps(lvms_result))
     for r in bad["runs"]:
@@ -430,6 +430,15 @@ def test_expectations_are_the_files_and_checked_in_rust(lvms_result):
             r["peak_true_utilisation"] = 1.2
     failed = [v for v in sc.check(bad) if not v["holds"]]
     assert len(failed) == 1 and "peak_true_utilisation = 1.2" in failed[0]["detail"]
+    # A difference to another run (`diff_to`): the same entry speed as without the map fails.
+    same = json.loads(json.dumps(lvms_result))
+    runs = {r["belief"]: r for r in same["runs"]}
+    runs["gripmap"]["entry_speed_mps"] = runs["uniform"]["entry_speed_mps"]
+    failed = [v for v in sc.check(same) if not v["holds"]]
+    assert len(failed) == 1 and "entry_speed_mps − uniform's = 0.0000" in failed[0]["detail"]
+    with pytest.raises(griprace.ConfigError, match="diff_to"):
+        expect = '[[expect]]\nrun = "r"\nmetric = "sim_time"\ndiff_to = "nope"\nmax = 1.0\n'
+        Scenario.from_toml(GOOD + expect, "bad.toml")
     text = GOOD + '[[expect]]\nrun = "r"\nmetric = "no_such_metric"\nmax = 1.0\n'
     with pytest.raises(griprace.ConfigError, match="no_such_metric"):
         Scenario.from_toml(text, "bad.toml")
