@@ -181,6 +181,48 @@ fn main() {
         100.0 * (m.overhead_ratio - 1.0)
     );
 
+    // The price of the soft grip cost: the default planner against the reference's hard
+    // friction filter (its early exit skips the rest of a failing candidate), the same state
+    // and map, alternated round by round.
+    let hard_cfg = PlannerConfig {
+        friction_filter: true,
+        ..cfg.clone()
+    };
+    let mut hard = Planner::new(
+        &track,
+        RacingLine::new(&track, &line).unwrap(),
+        GgLookup::new(&tables, 0.0, Edge::Clamp).unwrap(),
+        1.93,
+        4.88,
+        hard_cfg,
+    )
+    .unwrap();
+    let per = |q: &mut Planner| {
+        let t0 = Instant::now();
+        for _ in 0..10 {
+            black_box(q.plan(&ego, &opp, GripSource::Map(&map)).unwrap());
+        }
+        t0.elapsed().as_secs_f64() * 1e2
+    };
+    let (mut soft_ms, mut hard_ms, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..21 {
+        let (x, y) = (per(&mut p), per(&mut hard));
+        soft_ms.push(x);
+        hard_ms.push(y);
+        ratios.push(x / y);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "soft grip cost (default) vs the reference's hard friction filter, 1200 × 30 with the \
+         GripMap: {:.3} ms vs {:.3} ms, soft / hard {:.3} (median of 21 paired rounds)",
+        median(&mut soft_ms),
+        median(&mut hard_ms),
+        median(&mut ratios)
+    );
+
     // The paired figure's spread, at ours and at the paper's 1000 × 40 (20 end speeds × 25
     // offsets × 2 sets): three more runs of the same paired measurement each.
     for (v_samples, n_samples, num_samples) in [(40, 15, 30), (20, 25, 40)] {

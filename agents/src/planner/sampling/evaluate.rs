@@ -21,12 +21,13 @@ impl Planner {
         let n_sets = if cfg.relative_generation { 2 } else { 1 };
         let per = n_sets * nlat;
         let (early, parallel) = (cfg.friction_filter, cfg.parallel);
+        let deferred = self.grip_deferred();
         let length = self.track.length();
         let mut block = std::mem::take(&mut self.block);
         {
             let this = &*self;
             let profile = |(i, out): (usize, &mut [CandStat])| {
-                this.evaluate_profile(i, grip, length, early, out);
+                this.evaluate_profile(i, grip, length, early, !deferred, out);
             };
             if parallel {
                 block[..nl * per]
@@ -59,7 +60,8 @@ impl Planner {
     /// then by end offset), [`LANES`] candidates at a time, time step by time step: curvature,
     /// track band, speed and lateral deviation, opponent proximity and collisions at every
     /// point, and the friction measure and grip cost ([`Self::friction_point`]) as long as the
-    /// candidate passes the curvature and band checks (and, with `early_exit`, the filter).
+    /// candidate passes the curvature and band checks (and, with `early_exit`, the filter);
+    /// without `friction` the geometry and the other costs only.
     ///
     /// The candidates of one profile share its arc length, speed and the track there, so the
     /// per-lane work is a few branch-free lines the compiler vectorises; the friction test
@@ -73,6 +75,7 @@ impl Planner {
         grip: &GripSource<'_>,
         length: f64,
         early_exit: bool,
+        friction: bool,
         out: &mut [CandStat],
     ) {
         #[cfg(target_arch = "x86_64")]
@@ -83,14 +86,18 @@ impl Planner {
                 && std::arch::is_x86_feature_detected!("avx2")
             {
                 // SAFETY: the CPU supports every feature the function is compiled for.
-                return unsafe { self.evaluate_profile_avx512(i, grip, length, early_exit, out) };
+                return unsafe {
+                    self.evaluate_profile_avx512(i, grip, length, early_exit, friction, out)
+                };
             }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked above).
-                return unsafe { self.evaluate_profile_avx2(i, grip, length, early_exit, out) };
+                return unsafe {
+                    self.evaluate_profile_avx2(i, grip, length, early_exit, friction, out)
+                };
             }
         }
-        self.evaluate_profile_kernel(i, grip, length, early_exit, out)
+        self.evaluate_profile_kernel(i, grip, length, early_exit, friction, out)
     }
 
     /// [`Self::evaluate_profile`] compiled for AVX-512.
@@ -102,9 +109,10 @@ impl Planner {
         grip: &GripSource<'_>,
         length: f64,
         early_exit: bool,
+        friction: bool,
         out: &mut [CandStat],
     ) {
-        self.evaluate_profile_kernel(i, grip, length, early_exit, out)
+        self.evaluate_profile_kernel(i, grip, length, early_exit, friction, out)
     }
 
     /// [`Self::evaluate_profile`] compiled for AVX2.
@@ -116,9 +124,10 @@ impl Planner {
         grip: &GripSource<'_>,
         length: f64,
         early_exit: bool,
+        friction: bool,
         out: &mut [CandStat],
     ) {
-        self.evaluate_profile_kernel(i, grip, length, early_exit, out)
+        self.evaluate_profile_kernel(i, grip, length, early_exit, friction, out)
     }
 
     /// The body of [`Self::evaluate_profile`].
@@ -129,6 +138,7 @@ impl Planner {
         grip: &GripSource<'_>,
         length: f64,
         early_exit: bool,
+        friction: bool,
         out: &mut [CandStat],
     ) {
         let cfg = &self.cfg;
@@ -158,8 +168,9 @@ impl Planner {
                 };
             }
             // Friction per lane: 0 still evaluated, 1 finished (failed the filter), 2 left
-            // for later (failed the curvature or band check first).
-            let mut state = [0u8; LANES];
+            // for later (failed the curvature or band check first, or `friction` is off: the
+            // grip cost is left to the bounded choice).
+            let mut state = [if friction { 0u8 } else { 2 }; LANES];
             // The friction test's lanes outside the shortcut: (lane, ã_x, ã_y, limits), θ.
             let mut need = [(0u8, 0.0f64, 0.0f64, NO_LIMITS); LANES];
             let mut thetas = [0.0f64; LANES];

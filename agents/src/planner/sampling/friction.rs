@@ -184,6 +184,34 @@ impl Planner {
         (friction, j_grip)
     }
 
+    /// Candidate `c`'s grip cost as [`Self::evaluate_friction`] sums it, or +∞ as soon as
+    /// `base` plus the partial sum exceeds `best` (`base`: its other costs as
+    /// `CandStat::total` adds them; the sum only grows, so it cannot be the cheapest then).
+    pub(super) fn grip_cost_bounded(
+        &self,
+        c: usize,
+        grip: &GripSource<'_>,
+        base: f64,
+        best: f64,
+    ) -> f64 {
+        let cfg = &self.cfg;
+        let nt = cfg.num_samples;
+        let (i, relative) = self.candidate(c);
+        let poly = self.lat_polys[c];
+        let theta_lo = Self::theta_floor(grip);
+        let mut j_grip = 0.0;
+        for (j, lp) in self.long[i * nt..(i + 1) * nt - 1].iter().enumerate() {
+            let (n, nd, ndd) = lateral_at(lp, &poly, self.times[j], relative);
+            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
+            let (_, over) = self.friction_point(lp, &f, n, nd, grip, theta_lo);
+            j_grip += cfg.w_grip * over * self.dt(j);
+            if base + j_grip > best {
+                return f64::INFINITY;
+            }
+        }
+        j_grip
+    }
+
     /// Exact peak θ-scaled utilisation (`utilisation_diamond`) of candidate `c` of the last
     /// cycle under `grip`.
     pub(super) fn peak_utilisation(&self, c: usize, grip: &GripSource<'_>) -> f64 {

@@ -165,6 +165,8 @@ pub struct Planner {
     lat_polys: Vec<Quintic>,
     stats: Vec<CandStat>,
     block: Vec<CandStat>,
+    /// The valid candidates by cost without the grip term (the bounded choice's buffer).
+    order: Vec<(f64, usize)>,
     valid: Vec<bool>,
     preds: Vec<(f64, f64, f64, f64)>,
     out: Trajectory,
@@ -244,6 +246,7 @@ impl Planner {
             lat_polys: Vec::new(),
             stats: Vec::new(),
             block: Vec::new(),
+            order: Vec::new(),
             valid: Vec::new(),
             preds: Vec::new(),
             out: Trajectory::default(),
@@ -268,6 +271,7 @@ impl Planner {
         self.stats.resize(c.candidates(), CandStat::default());
         self.block.resize(c.candidates(), CandStat::default());
         self.valid.resize(c.candidates(), false);
+        self.order.reserve(c.candidates());
         self.preds.reserve(nt * 8);
         self.out.points.reserve(nt);
     }
@@ -360,7 +364,7 @@ impl Planner {
             ..PlanStats::default()
         };
         self.apply_checks(&grip, !opponents.is_empty(), &mut last);
-        let c = self.choose();
+        let c = self.choose(&grip);
         self.record(c, &grip, last);
         self.emit(c);
         Ok(&self.out)

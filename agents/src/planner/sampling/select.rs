@@ -36,8 +36,9 @@ impl Planner {
             ),
         ];
         self.valid[..nc].fill(true);
+        let deferred = self.grip_deferred();
         for (q, &(on, measure, limit)) in checks.iter().enumerate() {
-            if q == 2 {
+            if q == 2 && !deferred {
                 self.complete_friction(nc, grip, early);
             }
             if on && !self.apply_check(nc, measure, limit) {
@@ -79,9 +80,62 @@ impl Planner {
         any
     }
 
-    /// Step 6: the valid candidate nearest to the target (see [`Planner::set_target`]; without
-    /// one, all are equally near), ties to the lower cost, then to the lower index.
-    pub(super) fn choose(&self) -> usize {
+    /// Whether the grip cost is left to [`Self::choose_bounded`]: the soft cost without a
+    /// friction filter or a target, where only the cheapest candidate's total matters.
+    #[inline]
+    pub(super) fn grip_deferred(&self) -> bool {
+        !self.cfg.friction_filter && self.target.is_none()
+    }
+
+    /// Step 6: the plan ([`Self::choose_bounded`] when the grip cost was deferred, else
+    /// [`Self::choose_full`]).
+    pub(super) fn choose(&mut self, grip: &GripSource<'_>) -> usize {
+        if self.grip_deferred() {
+            self.choose_bounded(grip)
+        } else {
+            self.choose_full()
+        }
+    }
+
+    /// The cheapest valid candidate by branch and bound, the same choice as
+    /// [`Self::choose_full`] on fully evaluated costs: the valid candidates in the order of
+    /// their cost without the grip term (then index), each one's grip cost summed only while
+    /// the total stays within the best total so far (a candidate beyond it cannot win: its
+    /// `j_grip` is then +∞), and none after the first whose cost without the grip term
+    /// already exceeds the best (the grip term is ≥ 0). Most candidates never reach the
+    /// friction test.
+    fn choose_bounded(&mut self, grip: &GripSource<'_>) -> usize {
+        let nc = self.cfg.candidates();
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        for c in 0..nc {
+            if self.valid[c] {
+                let st = &self.stats[c];
+                order.push((st.j_v + st.j_n + st.j_p, c));
+            }
+        }
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut best = (f64::INFINITY, usize::MAX);
+        for &(base, c) in &order {
+            if base > best.0 {
+                break;
+            }
+            let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
+            let st = &mut self.stats[c];
+            st.j_grip = j_grip;
+            st.friction_done = j_grip.is_finite();
+            let total = st.total();
+            if best.1 == usize::MAX || total < best.0 || (total == best.0 && c < best.1) {
+                best = (total, c);
+            }
+        }
+        self.order = order;
+        if best.1 == usize::MAX { 0 } else { best.1 }
+    }
+
+    /// The valid candidate nearest to the target (see [`Planner::set_target`]; without one,
+    /// all are equally near), ties to the lower cost, then to the lower index.
+    fn choose_full(&self) -> usize {
         let nc = self.cfg.candidates();
         let mut chosen = (f64::INFINITY, 0usize);
         let mut nearest = f64::INFINITY;

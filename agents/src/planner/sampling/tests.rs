@@ -106,7 +106,7 @@ fn fused_pass_matches_per_candidate_evaluation() {
             let per = 2 * nlat;
             let mut base = vec![CandStat::default(); per];
             for i in 0..nl {
-                p.evaluate_profile_kernel(i, &grip, track.length(), filter, &mut base);
+                p.evaluate_profile_kernel(i, &grip, track.length(), filter, filter, &mut base);
                 let bits = |s: &CandStat| {
                     [s.kappa, s.band, s.friction, s.j_v, s.j_n, s.j_p, s.j_grip].map(f64::to_bits)
                 };
@@ -158,11 +158,11 @@ fn fused_pass_matches_per_candidate_evaluation() {
                 assert!(close(st.j_p, jp), "c {c}: j_p {} vs {jp}", st.j_p);
                 assert_eq!(st.collisions, coll, "c {c}");
                 collided += usize::from(coll > 0);
-                if st.friction_done {
+                if st.friction_done && filter {
                     done += 1;
                     // Stopped at a failing point, or complete (also when the filter's
                     // fallback re-evaluated every candidate in full).
-                    let early = filter && st.j_grip.is_infinite();
+                    let early = st.j_grip.is_infinite();
                     stopped += usize::from(early);
                     let (fr, jg) = p.evaluate_friction(c, &grip, early);
                     assert_eq!(
@@ -170,15 +170,35 @@ fn fused_pass_matches_per_candidate_evaluation() {
                         (fr.to_bits(), jg.to_bits()),
                         "c {c}"
                     );
+                } else if st.friction_done {
+                    // The bounded choice summed this one's grip cost in full.
+                    done += 1;
+                    let (_, jg) = p.evaluate_friction(c, &grip, false);
+                    assert_eq!(st.j_grip.to_bits(), jg.to_bits(), "c {c}");
                 }
             }
             eprintln!(
                 "filter {filter}: {done} complete, {stopped} stopped early, {collided} collide"
             );
-            assert!(
-                done > cfg.candidates() / 2 && collided > 0,
-                "done {done}, collided {collided}"
-            );
+            assert!(collided > 0, "collided {collided}");
+            if filter {
+                assert!(done > cfg.candidates() / 2, "done {done}");
+            } else {
+                // The bounded choice is the cheapest valid candidate on fully summed costs
+                // (ties to the lower index), having summed few of them.
+                let mut best = (f64::INFINITY, usize::MAX);
+                for c in (0..cfg.candidates()).filter(|&c| p.valid[c]) {
+                    let st = p.stats[c];
+                    let (_, jg) = p.evaluate_friction(c, &grip, false);
+                    let total = st.j_v + st.j_n + st.j_p + jg;
+                    if best.1 == usize::MAX || total < best.0 {
+                        best = (total, c);
+                    }
+                }
+                assert_eq!(p.stats().chosen, best.1);
+                assert_eq!(p.stats().cost[0].to_bits(), best.0.to_bits());
+                assert!(done < cfg.candidates() / 4, "done {done}");
+            }
             assert_eq!(stopped > 0, filter && p.stats().valid[2] > 0);
         }
     }
