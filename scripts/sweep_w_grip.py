@@ -74,24 +74,25 @@ def main() -> None:
             )
         dv = [r["gripmap"]["entry_speed_mps"] - r["uniform"]["entry_speed_mps"] for _, r in rows[v]]
         bx.plot(xs, dv, color=f"C{k}", marker="o", label=v or "oval")
-    ax.axhline(1.4, color="k", ls=":", lw=0.9)
-    ax.axhline(1.0, color="k", ls=":", lw=0.9)
-    xlabel = "w_grip (0 drawn at 1)"
-    ax.set(
-        xscale="log",
-        xlabel=xlabel,
-        ylabel="peak planned utilisation on the truth",
-        title="chosen plans' demand on the true grip (x: spun)",
-    )
-    ax.legend(fontsize=8)
-    bx.axhline(-3.0, color="k", ls=":", lw=0.9)
-    bx.set(
-        xscale="log",
-        xlabel=xlabel,
-        ylabel="entry speed, gripmap − uniform [m/s]",
-        title="corner-entry speed with the map vs without",
-    )
-    bx.legend(fontsize=8)
+    panels = [
+        (
+            ax,
+            (1.4, 1.0),
+            "peak planned utilisation on the truth",
+            "chosen plans' demand on the true grip (x: spun)",
+        ),
+        (
+            bx,
+            (-3.0,),
+            "entry speed, gripmap − uniform [m/s]",
+            "corner-entry speed with the map vs without",
+        ),
+    ]
+    for axes, thresholds, ylabel, title in panels:
+        for y in thresholds:  # the paper's thresholds
+            axes.axhline(y, color="k", ls=":", lw=0.9)
+        axes.set(xscale="log", xlabel="w_grip (0 drawn at 1)", ylabel=ylabel, title=title)
+        axes.legend(fontsize=8)
     fig.tight_layout()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)

@@ -90,8 +90,9 @@ impl Planner {
     /// One point's friction test under the θ-scaled limits: `(measure, overuse)`, the measure
     /// `−gg_abs_margin` inside the limits, else the largest excess over them plus the margin
     /// (the reference's test; > 0 fails the filter), the overuse `max(0, u − 1)` of the
-    /// utilisation `u` (tyre diamond and drive limit, as `utilisation_diamond`). No trigonometry, and no look-up or power inside the inscribed L1 diamond at the
-    /// map's smallest θ.
+    /// utilisation `u` (tyre diamond and drive limit, as `utilisation_diamond`). No
+    /// trigonometry, and no look-up or power inside the inscribed L1 diamond at the map's
+    /// smallest θ.
     #[inline(always)]
     fn friction_point(
         &self,
@@ -163,24 +164,19 @@ impl Planner {
         grip: &GripSource<'_>,
         early_exit: bool,
     ) -> (f64, f64) {
-        let cfg = &self.cfg;
-        let nt = cfg.num_samples;
-        let (i, relative) = self.candidate(c);
-        let poly = self.lat_polys[c];
-        let theta_lo = Self::theta_floor(grip);
+        let nt = self.cfg.num_samples;
         let (mut friction, mut j_grip) = (f64::NEG_INFINITY, 0.0);
-        for (j, lp) in self.long[i * nt..(i + 1) * nt].iter().enumerate() {
-            let (n, nd, ndd) = lateral_at(lp, &poly, self.times[j], relative);
-            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
-            let (e, over) = self.friction_point(lp, &f, n, nd, grip, theta_lo);
+        self.walk_friction(c, grip, nt, |j, e, over| {
             friction = friction.max(e);
             if early_exit && e > 0.0 {
-                return (friction, f64::INFINITY);
+                j_grip = f64::INFINITY;
+                return false;
             }
             if j + 1 < nt {
-                j_grip += cfg.w_grip * over * self.dt(j);
+                j_grip += self.cfg.w_grip * over * self.dt(j);
             }
-        }
+            true
+        });
         (friction, j_grip)
     }
 
@@ -194,22 +190,40 @@ impl Planner {
         base: f64,
         best: f64,
     ) -> f64 {
-        let cfg = &self.cfg;
-        let nt = cfg.num_samples;
+        let mut j_grip = 0.0;
+        // The last point carries no Δt: the grip sum stops before it.
+        self.walk_friction(c, grip, self.cfg.num_samples - 1, |j, _, over| {
+            j_grip += self.cfg.w_grip * over * self.dt(j);
+            if base + j_grip > best {
+                j_grip = f64::INFINITY;
+                return false;
+            }
+            true
+        });
+        j_grip
+    }
+
+    /// The friction test of candidate `c`'s first `points` samples in turn, each one's index,
+    /// measure and overuse ([`Self::friction_point`]) to `visit`, until it returns false.
+    fn walk_friction(
+        &self,
+        c: usize,
+        grip: &GripSource<'_>,
+        points: usize,
+        mut visit: impl FnMut(usize, f64, f64) -> bool,
+    ) {
+        let nt = self.cfg.num_samples;
         let (i, relative) = self.candidate(c);
         let poly = self.lat_polys[c];
         let theta_lo = Self::theta_floor(grip);
-        let mut j_grip = 0.0;
-        for (j, lp) in self.long[i * nt..(i + 1) * nt - 1].iter().enumerate() {
+        for (j, lp) in self.long[i * nt..i * nt + points].iter().enumerate() {
             let (n, nd, ndd) = lateral_at(lp, &poly, self.times[j], relative);
             let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
-            let (_, over) = self.friction_point(lp, &f, n, nd, grip, theta_lo);
-            j_grip += cfg.w_grip * over * self.dt(j);
-            if base + j_grip > best {
-                return f64::INFINITY;
+            let (e, over) = self.friction_point(lp, &f, n, nd, grip, theta_lo);
+            if !visit(j, e, over) {
+                return;
             }
         }
-        j_grip
     }
 
     /// Exact peak θ-scaled utilisation (`utilisation_diamond`) of candidate `c` of the last
