@@ -68,6 +68,7 @@ pub use spec::{
 };
 
 use griprace_env_core::error::{Error, Result};
+use griprace_env_core::gripmap::GripMap;
 
 /// The scenario format version this build reads.
 pub const FORMAT_VERSION: u32 = 1;
@@ -99,6 +100,28 @@ pub const BUILTIN: [(&str, &str); 6] = [
         include_str!("../../../tracks/scenarios/yas-lap.toml"),
     ),
 ];
+
+/// The shipped GripMaps (`tracks/maps/NAME.json`), for `kind = "file"` beliefs with the path
+/// `"builtin:NAME"`.
+const BUILTIN_MAPS: &[(&str, &str)] = &[(
+    "yas-lap-gripmap",
+    include_str!("../../../tracks/maps/yas-lap-gripmap.json"),
+)];
+
+/// The shipped GripMap `name` (see [`BUILTIN_MAPS`]'s files; written by the example
+/// `yas_gripmap`).
+pub fn builtin_map(name: &str) -> Result<GripMap> {
+    let (_, text) = BUILTIN_MAPS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| {
+            Error::invalid(format!(
+                "no shipped map {name:?} (shipped: {:?})",
+                BUILTIN_MAPS.iter().map(|(n, _)| *n).collect::<Vec<_>>()
+            ))
+        })?;
+    GripMap::from_json(text, &format!("builtin:{name}"))
+}
 
 /// The names of the shipped scenarios.
 pub fn builtin_names() -> Vec<&'static str> {

@@ -6,16 +6,17 @@ use std::sync::Arc;
 
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables, av21_tables};
+use griprace_env_core::gripmap::spec::MapSpec;
 use griprace_env_core::gripmap::{GripMap, RefLine};
 use griprace_env_core::track::{Track, load_track};
 use griprace_env_core::vehicle::VehicleParams;
 use griprace_env_core::world::start::{Placement, StartConfig};
 use griprace_env_core::world::{World, WorldConfig};
 
-use super::spec::{BeliefDef, CarDef, RunDef, Scenario};
+use super::spec::{BeliefDef, CarDef, RacelineDef, RunDef, Scenario};
 use crate::driver::{AgentConfig, PlannerAgent};
 use crate::planner::RacingLine;
-use crate::raceline::{RacelineOptions, speed_profile};
+use crate::raceline::{Raceline, RacelineOptions, speed_profile};
 
 /// Where relative track paths and `data:` paths point.
 #[derive(Debug, Clone, Default)]
@@ -49,6 +50,10 @@ impl Paths {
     }
 }
 
+/// The prefix of a shipped map's path in a `kind = "file"` belief (`"builtin:NAME"`, see
+/// [`super::builtin_map`]).
+pub const BUILTIN_MAP: &str = "builtin:";
+
 /// Node spacing of the speed profiles of constant-offset racing lines [m].
 pub(crate) const LINE_DS: f64 = 2.0;
 
@@ -77,6 +82,9 @@ pub struct Prepared {
     pub(crate) tables: Arc<GgTables>,
     pub(crate) gg: GgLookup,
     pub(crate) gg_line: GgLookup,
+    /// The run of `truth_around` and the ego's offline raceline in it (the truth's reference
+    /// line; that run reuses it).
+    pub(crate) truth_line: Option<(String, Arc<Raceline>)>,
 }
 
 impl Prepared {
@@ -122,15 +130,20 @@ impl Prepared {
                 "metrics.turn = [{a}, {b}] lies beyond the track's length {len:.1} m"
             )));
         }
-        let truth = Arc::new(
-            scenario
-                .truth
-                .build(&track, &RefLine::constant(0.0), "truth")?,
-        );
         let tables = match tables {
             Some(t) => t,
             None => av21_tables()?,
         };
+        let (n_ref, truth_line) = match &scenario.truth_around {
+            Some(run) => {
+                let line = truth_line(&scenario, run, &track, &tables)
+                    .map_err(|e| e.context(format!("truth_around = {run:?}")))?;
+                let rl = RefLine::new(line.s.clone(), line.n.clone(), len)?;
+                (rl, Some((run.clone(), Arc::new(line))))
+            }
+            None => (RefLine::constant(0.0), None),
+        };
+        let truth = Arc::new(scenario.truth.build(&track, &n_ref, "truth")?);
         let gg = GgLookup::new(&tables, 0.0, Edge::Clamp)?;
         let gg_line = GgLookup::new(&tables, LINE_MARGIN, Edge::Clamp)?;
         let prepared = Prepared {
@@ -140,6 +153,7 @@ impl Prepared {
             tables,
             gg,
             gg_line,
+            truth_line,
         };
         // Every run's beliefs are built once now: a bad one fails the file at load, naming the
         // run and the car, not when its run starts after the others have finished.
@@ -213,11 +227,16 @@ impl Prepared {
                 // θ = 1 on the truth's grid.
                 Some(Arc::new(GripMap::uniform(*self.truth.grid(), 1.0)?))
             }
-            BeliefDef::Map(m) => Some(Arc::new(m.as_ref().build(
-                &self.track,
-                &RefLine::constant(0.0),
-                what,
-            )?)),
+            BeliefDef::Map(m) => Some(Arc::new(match m.as_ref() {
+                MapSpec::File(f) if f.path.starts_with(BUILTIN_MAP) => {
+                    let map = super::builtin_map(&f.path[BUILTIN_MAP.len()..])
+                        .map_err(|e| e.context(what))?;
+                    map.check_track(&self.track)
+                        .map_err(|e| e.context(format!("{what} ({})", f.path)))?;
+                    map
+                }
+                spec => spec.build(&self.track, &RefLine::constant(0.0), what)?,
+            })),
         })
     }
 
@@ -246,6 +265,7 @@ impl Prepared {
     /// (a learner's first map).
     pub(crate) fn setup(&self, rd: &RunDef, ego_belief: Option<Arc<GripMap>>) -> Result<Setup> {
         let sc = &self.scenario;
+        let rd_name = rd.name.clone();
         let params = VehicleParams::av21();
         let ego = self.ego();
         let mut specs = Vec::with_capacity(sc.cars.len());
@@ -288,20 +308,18 @@ impl Prepared {
         let mut agents = Vec::with_capacity(sc.cars.len());
         for (i, c) in sc.cars.iter().enumerate() {
             if let (Some(rd), true) = (&sc.raceline, i == ego) {
-                let opts = RacelineOptions {
-                    ds: rd.ds,
-                    gg_margin: rd.gg_margin,
-                    v_max: Some(c.planner.v_max),
-                    ..RacelineOptions::default()
+                let opts = raceline_options(rd, c);
+                let line = match &self.truth_line {
+                    Some((run, line)) if *run == rd_name => line.as_ref().clone(),
+                    _ => crate::raceline::optimize(
+                        &self.track,
+                        &self.tables,
+                        beliefs[i].as_deref(),
+                        &params,
+                        &opts,
+                    )
+                    .map_err(|e| e.context(format!("car {:?} offline raceline", c.name)))?,
                 };
-                let line = crate::raceline::optimize(
-                    &self.track,
-                    &self.tables,
-                    beliefs[i].as_deref(),
-                    &params,
-                    &opts,
-                )
-                .map_err(|e| e.context(format!("car {:?} offline raceline", c.name)))?;
                 offline = Some((line.lap_time, line.solve_time_s));
                 ego_line = (line.n.clone(), rd.ds);
                 let rl = RacingLine::new(&self.track, &line)?;
@@ -377,4 +395,40 @@ pub fn line_band(track: &Track) -> (f64, f64) {
         + LINE_EDGE;
     let hi = nodes.w_left.iter().fold(f64::INFINITY, |a, &w| a.min(w)) - LINE_EDGE;
     (lo, hi)
+}
+
+/// The offline raceline options of car `c` in a raceline scenario `rd`.
+fn raceline_options(rd: &RacelineDef, c: &CarDef) -> RacelineOptions {
+    RacelineOptions {
+        ds: rd.ds,
+        gg_margin: rd.gg_margin,
+        v_max: Some(c.planner.v_max),
+        ..RacelineOptions::default()
+    }
+}
+
+/// The ego's offline raceline in run `run` of `sc` (checked by `Scenario::validate`: a
+/// raceline scenario, the ego's belief there a map of its own), for `truth_around`.
+fn truth_line(sc: &Scenario, run: &str, track: &Track, tables: &GgTables) -> Result<Raceline> {
+    let rd = sc.run_def(run)?;
+    let (Some(def), Some(c)) = (&sc.raceline, sc.ego_def()) else {
+        return Err(Error::invalid("needs a raceline scenario"));
+    };
+    let Some(BeliefDef::Map(m)) = rd.beliefs.get(&c.name).or(c.belief.as_ref()) else {
+        return Err(Error::invalid(format!(
+            "run {run:?} must give the ego a map of its own"
+        )));
+    };
+    let belief = m.as_ref().build(
+        track,
+        &RefLine::constant(0.0),
+        &format!("run {run:?} belief of {:?}", c.name),
+    )?;
+    crate::raceline::optimize(
+        track,
+        tables,
+        Some(&belief),
+        &VehicleParams::av21(),
+        &raceline_options(def, c),
+    )
 }

@@ -74,8 +74,15 @@ pub struct Scenario {
     /// Seed of the world (0).
     #[serde(default)]
     pub seed: u64,
-    /// The ground-truth GripMap (the env's map spec; its reference line is the centre line).
+    /// The ground-truth GripMap (the env's map spec; its reference line is the centre line
+    /// unless `truth_around` names a run).
     pub truth: MapSpec,
+    /// A raceline scenario's ground truth built around the ego's offline raceline under this
+    /// run's belief (a map of its own, e.g. a uniform θ) instead of the centre line: e.g. a
+    /// `plateau` of full grip on the uniform-model racing line and less off it, the GripMap
+    /// paper's rubbered-in line with debris beside it. That run reuses the line.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth_around: Option<String>,
     /// The cars, in order (the first is the ego unless `metrics.ego` says otherwise).
     #[serde(rename = "car")]
     pub cars: Vec<CarDef>,
@@ -403,6 +410,19 @@ impl Scenario {
                 ));
             }
         }
+        if let Some(run) = &self.truth_around {
+            let rd = self.run_def(run).map_err(|e| e.context("truth_around"))?;
+            let ego = self.ego_def();
+            let own = matches!(
+                ego.and_then(|c| rd.beliefs.get(&c.name).or(c.belief.as_ref())),
+                Some(BeliefDef::Map(_))
+            );
+            if self.raceline.is_none() || !own {
+                return Err(Error::invalid(format!(
+                    "truth_around = {run:?}: needs a raceline scenario ([raceline]) whose run {run:?} gives the ego a map of its own (not \"truth\" or \"none\")"
+                )));
+            }
+        }
         if self.raceline.is_some() && self.planner_bench.is_some() {
             return Err(Error::invalid(
                 "a scenario is a race, a raceline ([raceline]) or a planner benchmark ([planner_bench]), not both",
@@ -551,7 +571,15 @@ impl Scenario {
         self.cars.iter().map(|c| c.name.as_str()).collect()
     }
 
-    /// The run called `name`.
+    /// The measured car's definition (`metrics.ego`, default the first car).
+    pub fn ego_def(&self) -> Option<&CarDef> {
+        match &self.metrics.ego {
+            Some(name) => self.cars.iter().find(|c| &c.name == name),
+            None => self.cars.first(),
+        }
+    }
+
+    /// The run named `name`.
     pub fn run_def(&self, name: &str) -> Result<&RunDef> {
         self.runs.iter().find(|r| r.name == name).ok_or_else(|| {
             Error::invalid(format!(

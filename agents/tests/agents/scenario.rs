@@ -221,8 +221,10 @@ fn malformed_scenarios_are_rejected_with_clear_errors() {
 }
 
 /// The paper's Yas Marina result as a scenario (real data, reference line smoothed over
-/// 30 m): the GripMap raceline is faster offline than the uniform-75 % one, by about the
-/// paper's 5.2 %, and its flying lap on the ground truth is faster too; neither spins.
+/// 30 m; the ground truth a plateau around the uniform model's racing line, the GripMap the
+/// shipped tuned map): the GripMap raceline is at least the paper's 5.2 % faster offline than
+/// the uniform-75 % one and its flying lap on the ground truth too; neither spins, and the
+/// GripMap lap does not slide. The scenario's own expectations agree.
 #[test]
 fn yas_lap_gripmap_beats_uniform_offline_and_on_a_flying_lap() {
     if common::data_dir().is_none() {
@@ -239,9 +241,16 @@ fn yas_lap_gripmap_beats_uniform_offline_and_on_a_flying_lap() {
         100.0 * gain,
         100.0 * (uf - gf) / uf
     );
-    assert!((0.02..0.12).contains(&gain), "offline gain {gain}");
-    assert!(!u.spun && !g.spun);
-    assert!(gf < uf, "flying laps {uf} / {gf}");
+    assert!(gain >= 0.052, "offline gain {gain}");
+    assert!((uf - gf) / uf >= 0.052, "flying laps {uf} / {gf}");
+    assert!(
+        !u.spun && !g.spun && g.slides == 0,
+        "slides {} / {}",
+        u.slides,
+        g.slides
+    );
+    let verdict = p.scenario().check(&[u.clone(), g.clone()]).unwrap();
+    assert!(verdict.iter().all(|o| o.holds), "{verdict:?}");
     for (f, o) in [(uf, uo), (gf, go)] {
         assert!((1.0..1.05).contains(&(f / o)), "flying {f} vs offline {o}");
     }
