@@ -13,6 +13,11 @@ use std::path::PathBuf;
 use griprace_agents::scenario::{self, Paths, Prepared, Scenario};
 use griprace_env_core::gripmap::GripMap;
 
+/// The estimator of the tuning: its published map starts at the prior itself (`confidence`
+/// 0: the conservative uniform map) and stays within the paper's 75-100 % (a slide cannot
+/// push a cell below the uniform 0.75 the prior's own lap held without sliding).
+const ESTIMATOR: &str = "{ confidence = 0.0, theta_min = 0.75, theta_max = 1.0 }";
+
 /// The prior of the tuning and its grid (5 m × 1 m cells).
 const PRIOR: &str = r#"{ kind = "uniform", theta = 0.75, cell_s = 5.0, cell_n = 1.0 }"#;
 
@@ -34,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base = scenario::builtin("yas-lap")?;
     let mut text = toml::to_string(&base)?;
     text.push_str(&format!(
-        "\n[[run]]\nname = \"tuning\"\ndescription = \"the map tuning from the prior\"\nbeliefs = {{ ego = {PRIOR} }}\n\n[learning]\nlaps = {laps}\nmax_spins = 10\nlearn = [\"tuning\"]\n"
+        "\n[[run]]\nname = \"tuning\"\ndescription = \"the map tuning from the prior\"\nbeliefs = {{ ego = {PRIOR} }}\n\n[learning]\nlaps = {laps}\nmax_spins = 10\nlearn = [\"tuning\"]\nestimator = {ESTIMATOR}\n"
     ));
     let sc = Scenario::from_toml(&text, "yas-lap + tuning")?;
     let paths = Paths {
