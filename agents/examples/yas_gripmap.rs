@@ -5,7 +5,8 @@
 //! a new speed profile on the new map. Writes the last map a lap was driven on cleanly (a
 //! GripMap JSON file) and prints the lap table.
 //!
-//! `cargo run --release -p griprace-agents --example yas_gripmap -- [--laps N] [--out FILE]`
+//! `cargo run --release -p griprace-agents --example yas_gripmap -- [--laps N] [--out FILE]
+//! [--prior FILE]`
 //! (default 6 laps, `tracks/maps/yas-lap-gripmap.json`); `GRIPRACE_DATA`: the data directory.
 
 use std::path::PathBuf;
@@ -36,10 +37,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
     // The shipped scenario with a tuning run: the prior as the ego's belief, learning on.
+    // `--prior FILE`: another round from a map of an earlier one (its raceline re-optimised).
+    let prior = match value("--prior") {
+        Some(f) => format!("{{ kind = \"file\", path = {f:?} }}"),
+        None => PRIOR.to_string(),
+    };
     let base = scenario::builtin("yas-lap")?;
     let mut text = toml::to_string(&base)?;
     text.push_str(&format!(
-        "\n[[run]]\nname = \"tuning\"\ndescription = \"the map tuning from the prior\"\nbeliefs = {{ ego = {PRIOR} }}\n\n[learning]\nlaps = {laps}\nmax_spins = 10\nlearn = [\"tuning\"]\nestimator = {ESTIMATOR}\n"
+        "\n[[run]]\nname = \"tuning\"\ndescription = \"the map tuning from the prior\"\nbeliefs = {{ ego = {prior} }}\n\n[learning]\nlaps = {laps}\nmax_spins = 10\nlearn = [\"tuning\"]\nestimator = {ESTIMATOR}\n"
     ));
     let sc = Scenario::from_toml(&text, "yas-lap + tuning")?;
     let paths = Paths {
