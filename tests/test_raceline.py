@@ -122,6 +122,21 @@ def test_gripmap_zone_moves_the_line_and_costs_time(gg_dir):
         track, gg_dir, griprace.GripMap.uniform(track, 400, 16, 1.1, w_max=8.0), ds=5.0
     )
     assert grippier["lap_time_s"] < base["lap_time_s"]
+    # Started from its own solution (at 2.5 m, another spacing): the same lap, fewer
+    # iterations than from the band centre.
+    fine = griprace.optimize_raceline(track, gg_dir, gm, ds=2.5)
+    warm = griprace.optimize_raceline(track, gg_dir, gm, ds=5.0, start=fine)
+    assert warm["lap_time_s"] == pytest.approx(res["lap_time_s"], rel=1e-4)
+    assert warm["iterations"] < res["iterations"], (warm["iterations"], res["iterations"])
+    for bad, needle in (
+        ({"s": fine["s"]}, "no \"n\""),
+        ({"s": fine["s"], "n": fine["n"][:-1]}, "as many s as n"),
+        ({"s": fine["s"][::-1], "n": fine["n"]}, "increasing"),
+    ):
+        with pytest.raises(ValueError, match=needle):
+            griprace.optimize_raceline(track, gg_dir, gm, ds=5.0, start=bad)
+    with pytest.raises(ValueError, match="not both"):
+        griprace.optimize_raceline(track, gg_dir, gm, ds=5.0, start=fine, fixed_path=0.0)
 
 
 def test_failed_solve_says_so(gg_dir):
@@ -156,26 +171,30 @@ def test_cli_raceline_from_a_scenario(tmp_path, capsys):
         if os.environ.get("CI"):
             pytest.fail("test data (../shared/data or $GRIPRACE_DATA) missing under CI")
         pytest.skip("test data missing")
-    out = tmp_path / "line.csv"
-    args = ["raceline", "--scenario", "yas-lap"]
-    proc = run_cli(*args, "--belief", "gripmap", "--ds", "16", "--out", str(out), "--json")
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
-    assert summary["track"] == "YasMarina" and out.is_file()
     text = (
         Path(__file__).resolve().parents[1] / "tracks" / "scenarios" / "yas-lap.toml"
     ).read_text()
     assert "ds = 4.0" in text  # a coarser OCP than the file's, on both sides (seconds, not tens)
-    offline = Scenario.from_toml(
-        text.replace("flying_lap = true", "flying_lap = false").replace("ds = 4.0", "ds = 16.0"),
-        "yas-lap (offline)",
+    # The GripMap run's OCP starts from the uniform run's raceline (start_from_truth_line), so
+    # the command line's OCP must too: the same file on both sides.
+    assert "start_from_truth_line = true" in text
+    coarse = tmp_path / "yas-lap-16.toml"
+    coarse.write_text(
+        text.replace("flying_lap = true", "flying_lap = false").replace("ds = 4.0", "ds = 16.0")
     )
+    out = tmp_path / "line.csv"
+    args = ["raceline", "--scenario", str(coarse)]
+    proc = run_cli(*args, "--belief", "gripmap", "--out", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary["track"] == "YasMarina" and out.is_file()
+    offline = Scenario.load(str(coarse))
     scenario = offline.run(["gripmap"])["runs"][0]
     assert summary["lap_time_s"] == pytest.approx(scenario["offline_lap_time_s"], rel=1e-9)
     # the usage errors in-process (the same main() as above, without a new interpreter each)
     from griprace import cli
 
-    scenario_args = ["raceline", "--scenario", "yas-lap"]
+    scenario_args = ["raceline", "--scenario", str(coarse)]
     for bad, needle in (
         ([*scenario_args, "--belief", "psychic"], "psychic"),
         ([*scenario_args, "ring"], "come from the scenario"),

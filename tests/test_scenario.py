@@ -171,6 +171,20 @@ def test_cli_check_and_demo_write_plots(tmp_path):
 def test_cli_list_and_unknown_names():
     r = cli("scenario", "list")
     assert r.returncode == 0 and "lvms-outside-pass" in r.stdout
+    # The list reads the files alone (no track loaded, no raceline solved).
+    from griprace._core import scenario_info
+
+    info = scenario_info("yas-lap", "road-course")
+    assert (info["name"], info["track"], info["runs"]) == (
+        "yas-lap",
+        "road_course",
+        ["uniform", "gripmap"],
+    )
+    assert info["variants"] == ["road-course"]
+    with pytest.raises(ValueError, match="moon"):
+        scenario_info("yas-lap", "moon")
+    with pytest.raises(ValueError, match="no-such"):
+        scenario_info("no-such")
     assert "--variant road-course" in r.stdout and "track road_course" in r.stdout
     r = cli("scenario", "run", "lvms-outside-pass", "--variant", "moon")
     assert r.returncode == 2 and 'no variant "moon"' in r.stderr
@@ -178,6 +192,26 @@ def test_cli_list_and_unknown_names():
     assert r.returncode == 2 and "no-such-scenario" in r.stderr
     r = cli("scenario", "run", "lvms-outside-pass", "--belief", "psychic")
     assert r.returncode == 2 and "psychic" in r.stderr
+
+
+def test_truth_line_is_the_line_the_truth_is_built_around():
+    """``truth_around``: the ground truth is a plateau of full grip around the uniform run's
+    raceline (θ = 1 on it, the floor 0.75 more than half-width + fall-off = 5.5 m off it), and
+    ``Scenario.truth_line`` is that raceline; a scenario without it has none."""
+    text = (REPO / "tracks" / "scenarios" / "yas-lap.toml").read_text()
+    assert "\nds = 4.0\n" in text and 'truth_around = "uniform"' in text
+    sc = Scenario.from_toml(text.replace("\nds = 4.0\n", "\nds = 20.0\n"), "yas", "road-course")
+    line = sc.truth_line
+    assert line is not None and line["run"] == "uniform"
+    assert line["status"] in ("optimal", "acceptable") and line["lap_time_s"] > 0.0
+    s, n = line["s"], line["n"]
+    assert np.ptp(n) > 4.0  # a racing line, not the centre line
+    truth = sc.truth
+    on = truth.lookup(s, n)
+    off = truth.lookup(s, n + np.where(n < 0.0, 6.0, -6.0))
+    assert np.all(on == 1.0), on.min()
+    assert np.all(off == 0.75), off.max()
+    assert Scenario.load("lvms-outside-pass").truth_line is None
 
 
 def test_cli_runs_a_variant_with_flying_laps(tmp_path):

@@ -29,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyRaceEnvBatch>()?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_function(wrap_pyfunction!(scenario::builtin_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::scenario_info, m)?)?;
     m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(gripmap::render_png, m)?)?;
     m.add_function(wrap_pyfunction!(gg::load_gg, m)?)?;

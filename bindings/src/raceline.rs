@@ -16,7 +16,7 @@ use crate::errors::{PyResultExt, guard, interruptible_detached, value_error};
 use crate::gripmap::PyGripMap;
 use crate::track::PyTrack;
 
-fn raceline_dict<'py>(py: Python<'py>, r: &Raceline) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn raceline_dict<'py>(py: Python<'py>, r: &Raceline) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let n = r.s.len();
     for (name, col) in [
@@ -47,9 +47,11 @@ fn raceline_dict<'py>(py: Python<'py>, r: &Raceline) -> PyResult<Bound<'py, PyDi
 /// the reference CSV to `out` when given. Returns the columns `s, v, n, chi, ax, ay, jx, jy, t`
 /// and `lap_time_s`, `status`, `iterations`, `solve_time_s`, `max_violation`; a failed or
 /// infeasible solve raises `ValueError` with the solver's status. `verbose` (0…12) prints the
-/// solver's iteration log.
+/// solver's iteration log. `start` (a mapping with arrays `s` and `n`, e.g. an earlier result
+/// on the same track, any node spacing) starts the OCP from that lateral path instead of the
+/// band centre.
 #[pyfunction]
-#[pyo3(signature = (track, gg = None, gripmap = None, *, vehicle = None, ds = 2.0, gg_margin = 0.1, safety_margin = 0.5, v_max = None, fixed_path = None, max_iter = 3000, tol = 1e-6, out = None, verbose = 0))]
+#[pyo3(signature = (track, gg = None, gripmap = None, *, vehicle = None, ds = 2.0, gg_margin = 0.1, safety_margin = 0.5, v_max = None, fixed_path = None, start = None, max_iter = 3000, tol = 1e-6, out = None, verbose = 0))]
 #[allow(clippy::too_many_arguments)]
 pub fn optimize_raceline<'py>(
     py: Python<'py>,
@@ -62,6 +64,7 @@ pub fn optimize_raceline<'py>(
     safety_margin: f64,
     v_max: Option<f64>,
     fixed_path: Option<Bound<'py, PyAny>>,
+    start: Option<Bound<'py, PyAny>>,
     max_iter: usize,
     tol: f64,
     out: Option<PathBuf>,
@@ -92,11 +95,11 @@ pub fn optimize_raceline<'py>(
     if let Some(g) = &gm {
         g.check_track(&tr).py()?;
     }
-    let path: Option<Vec<f64>> = match fixed_path {
+    let path: Option<Vec<f64>> = match &fixed_path {
         None => None,
         Some(obj) => {
             let nodes = raceline::profile::grid(&tr, ds).len();
-            let arr = arrays::as_f64_array(&obj)?;
+            let arr = arrays::as_f64_array(obj)?;
             let v: Vec<f64> = arr.readonly().as_array().iter().copied().collect();
             match v.len() {
                 1 => Some(vec![v[0]; nodes]),
@@ -107,6 +110,26 @@ pub fn optimize_raceline<'py>(
                     )));
                 }
             }
+        }
+    };
+    let start: Option<(Vec<f64>, Vec<f64>)> = match start {
+        None => None,
+        Some(obj) => {
+            if fixed_path.is_some() {
+                return Err(value_error(
+                    "start: give a start path for the OCP or a fixed_path, not both",
+                ));
+            }
+            let col = |key: &str| -> PyResult<Vec<f64>> {
+                let item = obj.get_item(key).map_err(|_| {
+                    value_error(format!(
+                        "start must be a mapping with arrays 's' and 'n' (e.g. an earlier result), it has no {key:?}"
+                    ))
+                })?;
+                let arr = arrays::as_f64_array(&item)?;
+                Ok(arr.readonly().as_array().iter().copied().collect())
+            };
+            Some((col("s")?, col("n")?))
         }
     };
     // The solver's set-up has no interrupt check: a detached call, so that a Ctrl-C returns
@@ -120,7 +143,19 @@ pub fn optimize_raceline<'py>(
                     let lk = GgLookup::new(&tables, opts.gg_margin, Edge::Clamp)?;
                     raceline::speed_profile(&tr, &lk, gm.as_deref(), &params, n, &opts)
                 }
-                None => raceline::optimize(&tr, &tables, gm.as_deref(), &params, &opts),
+                None => match &start {
+                    Some((ss, sn)) => raceline::ocp::optimize_from(
+                        &tr,
+                        &tables,
+                        gm.as_deref(),
+                        &params,
+                        &opts,
+                        ss,
+                        sn,
+                    )
+                    .map(|(r, _)| r),
+                    None => raceline::optimize(&tr, &tables, gm.as_deref(), &params, &opts),
+                },
             }
         },
     )?

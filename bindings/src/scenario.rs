@@ -214,6 +214,20 @@ impl PyScenario {
         }
     }
 
+    /// The ego's offline raceline in the run `truth_around` names (the columns and figures of
+    /// `optimize_raceline`, plus `run`), the truth's reference line; `None` without it.
+    #[getter]
+    fn truth_line<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.inner
+            .truth_line()
+            .map(|(run, line)| {
+                let d = crate::raceline::raceline_dict(py, line)?;
+                d.set_item("run", run)?;
+                Ok(d)
+            })
+            .transpose()
+    }
+
     /// Runs `run` (one of `runs`) and returns its result as JSON (metrics and logs). The GIL
     /// is released while it runs; `progress(t)` is called with the simulated time about once
     /// per simulated second (its exceptions are raised when the run ends). `drivers`: car name
@@ -294,6 +308,28 @@ impl PyScenario {
 
 /// A driver as `run_json` takes it: car name, object, action mode, period, privileged.
 type DriverArg = (String, Py<PyAny>, Option<String>, Option<f64>, bool);
+
+/// What `griprace scenario list` shows of shipped scenario `name` (with `variant` applied):
+/// `name`, `description`, `track` (as written), `runs`, `variants`; read from the file
+/// alone, without loading its track or solving a raceline.
+#[pyfunction]
+#[pyo3(signature = (name, variant = None))]
+pub fn scenario_info<'py>(
+    py: Python<'py>,
+    name: &str,
+    variant: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sc = select(scenario::builtin(name).py()?, variant)?;
+    let d = PyDict::new(py);
+    d.set_item("name", &sc.name)?;
+    d.set_item("description", &sc.description)?;
+    d.set_item("track", &sc.track)?;
+    let runs: Vec<&str> = sc.runs.iter().map(|r| r.name.as_str()).collect();
+    d.set_item("runs", runs)?;
+    let variants: Vec<&String> = sc.variants.keys().collect();
+    d.set_item("variants", variants)?;
+    Ok(d)
+}
 
 /// The names of the shipped scenarios.
 #[pyfunction]

@@ -763,13 +763,16 @@ pub struct OcpReport {
     pub start_violation: f64,
 }
 
-/// Builds the NLP for `track` with its starting point.
+/// Builds the NLP for `track` with its starting point: the lateral path `start = (s, n)`
+/// (interpolated, clamped into the band) if given, else the band centre, with the fixed-path
+/// speed profile along it.
 fn build(
     track: &Track,
     tables: &GgTables,
     gripmap: Option<&GripMap>,
     params: &VehicleParams,
     opts: &RacelineOptions,
+    start: Option<(&[f64], &[f64])>,
 ) -> Result<(Ocp, bool)> {
     opts.validate()?;
     if let Some(m) = gripmap {
@@ -805,8 +808,17 @@ fn build(
     }
     let v_max = opts.v_max.unwrap_or(params.chassis.v_max);
     let gg = GgDiff::new(tables, opts.gg_margin)?;
-    let n_mid: Vec<f64> = nodes.iter().map(|t| 0.5 * (t.n_lo + t.n_hi)).collect();
-    // Warm start: the fixed-path speed profile on the band centre, else a constant speed.
+    let n_mid: Vec<f64> = match start {
+        Some((ss, sn)) => {
+            let path = start_path(ss, sn, l)?;
+            nodes
+                .iter()
+                .map(|t| path(t.s).clamp(t.n_lo, t.n_hi))
+                .collect()
+        }
+        None => nodes.iter().map(|t| 0.5 * (t.n_lo + t.n_hi)).collect(),
+    };
+    // Warm start: the fixed-path speed profile on that path, else a constant speed.
     let lookup = GgLookup::new(tables, opts.gg_margin, Edge::Clamp)?;
     let prof = super::speed_profile(track, &lookup, gripmap, params, &n_mid, opts)
         .ok()
@@ -868,6 +880,35 @@ fn build(
     Ok((ocp, profile_start))
 }
 
+/// The lateral path n(s) through the nodes `(s, n)` of a closed lap of length `len`, linear
+/// between them.
+fn start_path<'a>(s: &'a [f64], n: &'a [f64], len: f64) -> Result<impl Fn(f64) -> f64 + 'a> {
+    let m = s.len();
+    let ok = m >= 2
+        && n.len() == m
+        && n.iter().all(|v| v.is_finite())
+        && s.windows(2).all(|w| w[1] > w[0])
+        && s[0] >= 0.0
+        && s[m - 1] < len;
+    if !ok {
+        return Err(Error::invalid(format!(
+            "raceline OCP: the start path must have as many s as n values (>= 2, {} and {} given), finite, s increasing in [0, {len:.1}) m",
+            m,
+            n.len()
+        )));
+    }
+    Ok(move |x: f64| {
+        let k = s.partition_point(|&v| v <= x);
+        let (i0, s0) = if k == 0 {
+            (m - 1, s[m - 1] - len)
+        } else {
+            (k - 1, s[k - 1])
+        };
+        let (i1, s1) = if k == m { (0, s[0] + len) } else { (k, s[k]) };
+        n[i0] + (x - s0) / (s1 - s0) * (n[i1] - n[i0])
+    })
+}
+
 /// The minimum-lap-time raceline (the reference's offline OCP) under the θ-scaled g-g-g-v limits
 /// (θ ≡ 1 without a map); see the module docs for the formulation. Errors: invalid options,
 /// an empty track band, or a solver failure (status and iteration count in the message).
@@ -881,6 +922,30 @@ pub fn optimize(
     optimize_with_report(track, tables, gripmap, params, opts).map(|(r, _)| r)
 }
 
+/// [`optimize_with_report`] started from the lateral path through the nodes
+/// `(start_s, start_n)` (e.g. the raceline under another map of the same track, any node
+/// spacing) instead of the band centre: the same NLP, a starting point nearer its solution. On
+/// a patchy map the solver converges many times faster from a line near the optimum, and may
+/// end in another local optimum than from the centre.
+pub fn optimize_from(
+    track: &Track,
+    tables: &GgTables,
+    gripmap: Option<&GripMap>,
+    params: &VehicleParams,
+    opts: &RacelineOptions,
+    start_s: &[f64],
+    start_n: &[f64],
+) -> Result<(Raceline, OcpReport)> {
+    solve(
+        track,
+        tables,
+        gripmap,
+        params,
+        opts,
+        Some((start_s, start_n)),
+    )
+}
+
 /// [`optimize`] plus the solver's diagnostics.
 pub fn optimize_with_report(
     track: &Track,
@@ -889,9 +954,21 @@ pub fn optimize_with_report(
     params: &VehicleParams,
     opts: &RacelineOptions,
 ) -> Result<(Raceline, OcpReport)> {
+    solve(track, tables, gripmap, params, opts, None)
+}
+
+/// Builds the NLP (from `start`'s path, else the band centre) and solves it.
+fn solve(
+    track: &Track,
+    tables: &GgTables,
+    gripmap: Option<&GripMap>,
+    params: &VehicleParams,
+    opts: &RacelineOptions,
+    start: Option<(&[f64], &[f64])>,
+) -> Result<(Raceline, OcpReport)> {
     let t0 = Instant::now();
     super::profile::check_grid(track, opts.ds)?;
-    let (ocp, profile_start) = build(track, tables, gripmap, params, opts)?;
+    let (ocp, profile_start) = build(track, tables, gripmap, params, opts, start)?;
     let (nn, ds) = (ocp.nn, ocp.ds);
     let start_violation = ocp.max_violation(&ocp.x0);
     let (n_var, n_con) = (ocp.n_var(), ocp.n_con());
@@ -1036,7 +1113,7 @@ pub fn derivative_check(
     opts: &RacelineOptions,
     perturb: f64,
 ) -> Result<f64> {
-    let (ocp, _) = build(track, tables, gripmap, params, opts)?;
+    let (ocp, _) = build(track, tables, gripmap, params, opts, None)?;
     let mut seed = 0x2545_f491_4f6c_dd1du64;
     let mut rnd = move || {
         seed ^= seed << 13;

@@ -16,6 +16,7 @@ use griprace_env_core::world::{World, WorldConfig};
 use super::spec::{BeliefDef, CarDef, RacelineDef, RunDef, Scenario};
 use crate::driver::{AgentConfig, PlannerAgent};
 use crate::planner::RacingLine;
+use crate::raceline::ocp::optimize_from;
 use crate::raceline::{Raceline, RacelineOptions, speed_profile};
 
 /// Where relative track paths and `data:` paths point.
@@ -182,6 +183,14 @@ impl Prepared {
         &self.truth
     }
 
+    /// The run named by `truth_around` and the ego's offline raceline in it, the truth's
+    /// reference line (none without `truth_around`).
+    pub fn truth_line(&self) -> Option<(&str, &Raceline)> {
+        self.truth_line
+            .as_ref()
+            .map(|(run, line)| (run.as_str(), line.as_ref()))
+    }
+
     /// The belief map of car `car` (default: the measured car, `metrics.ego`) in run `run`:
     /// what its planner (and a raceline scenario's offline OCP) plans on.
     pub fn belief_of(&self, run: &str, car: Option<&str>) -> Result<Arc<GripMap>> {
@@ -311,14 +320,30 @@ impl Prepared {
                 let opts = raceline_options(rd, c);
                 let line = match &self.truth_line {
                     Some((run, line)) if *run == rd_name => line.as_ref().clone(),
-                    _ => crate::raceline::optimize(
-                        &self.track,
-                        &self.tables,
-                        beliefs[i].as_deref(),
-                        &params,
-                        &opts,
-                    )
-                    .map_err(|e| e.context(format!("car {:?} offline raceline", c.name)))?,
+                    tl => {
+                        let start = tl.as_ref().filter(|_| rd.start_from_truth_line);
+                        let b = beliefs[i].as_deref();
+                        match start {
+                            Some((_, l)) => optimize_from(
+                                &self.track,
+                                &self.tables,
+                                b,
+                                &params,
+                                &opts,
+                                &l.s,
+                                &l.n,
+                            )
+                            .map(|(r, _)| r),
+                            None => crate::raceline::optimize(
+                                &self.track,
+                                &self.tables,
+                                b,
+                                &params,
+                                &opts,
+                            ),
+                        }
+                        .map_err(|e| e.context(format!("car {:?} offline raceline", c.name)))?
+                    }
                 };
                 offline = Some((line.lap_time, line.solve_time_s));
                 ego_line = (line.n.clone(), rd.ds);

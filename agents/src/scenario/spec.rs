@@ -160,6 +160,11 @@ pub struct RacelineDef {
     /// the offline lap time only and simulates nothing.
     #[serde(default = "yes")]
     pub flying_lap: bool,
+    /// Start the other runs' OCP from the raceline of the `truth_around` run (false: from the
+    /// band centre, as every OCP without a start). On a patchy map the solver converges many
+    /// times faster from a line near the optimum, and may end in another local optimum.
+    #[serde(default)]
+    pub start_from_truth_line: bool,
 }
 
 fn yes() -> bool {
@@ -422,6 +427,11 @@ impl Scenario {
                     "truth_around = {run:?}: needs a raceline scenario ([raceline]) whose run {run:?} gives the ego a map of its own (not \"truth\" or \"none\")"
                 )));
             }
+        }
+        if self.raceline.is_some_and(|r| r.start_from_truth_line) && self.truth_around.is_none() {
+            return Err(Error::invalid(
+                "raceline.start_from_truth_line = true needs truth_around (the run whose raceline the OCP starts from)",
+            ));
         }
         if self.raceline.is_some() && self.planner_bench.is_some() {
             return Err(Error::invalid(

@@ -3,7 +3,7 @@
 use crate::common;
 
 use griprace_agents::raceline::ocp::{
-    GgDiff, OcpReport, derivative_check, optimize, optimize_with_report,
+    GgDiff, OcpReport, derivative_check, optimize, optimize_from, optimize_with_report,
 };
 use griprace_agents::raceline::{Raceline, RacelineOptions, SolveStatus};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
@@ -160,6 +160,24 @@ fn mean_in(r: &Raceline, x: &[f64], a: f64, b: f64) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// A 400 × 16 map of the ring, θ = 1 but for a zone of θ = `value` over the first arc's apex
+/// (s ∈ [300, 420] m) for n from `n_min` to the left edge, 2 m soft edges.
+fn zone_map(track: &Track, value: f64, n_min: f64) -> GripMap {
+    let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
+    let zone = Zone {
+        s_start: 300.0,
+        s_end: 420.0,
+        n_min,
+        n_max: 8.0,
+        value,
+        soft: 2.0,
+    };
+    GripMap::uniform(grid, 1.0)
+        .unwrap()
+        .with_zones(&[zone])
+        .unwrap()
+}
+
 /// Ring (stadium, left arcs of radius 100 m over s ∈ [200, 514] m and [714, 1028] m): the
 /// solve is optimal with small KKT residuals and deterministic; a low-θ zone over the apex
 /// side of the first arc (where the line runs) slows the car there, moves the line toward
@@ -184,29 +202,14 @@ fn ring_kkt_determinism_and_theta_response() {
     let (za, zb) = (300.0, 420.0);
     let n_apex = mean_in(&base, &base.n, za, zb);
     assert!(n_apex > 1.0, "apex offset {n_apex}");
-    let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
-    let zone = |value: f64, n_min: f64| Zone {
-        s_start: za,
-        s_end: zb,
-        n_min,
-        n_max: 8.0,
-        value,
-        soft: 2.0,
-    };
     // A zone over the apex half of the track: the line moves to the grippy half.
-    let half = GripMap::uniform(grid, 1.0)
-        .unwrap()
-        .with_zones(&[zone(0.6, 0.0)])
-        .unwrap();
+    let half = zone_map(&track, 0.6, 0.0);
     let (moved, rep) =
         optimize_with_report(&track, &t, Some(&half), &p, &ring_opts()).expect("zone OCP");
     check_kkt(&moved, &rep);
     let n1 = mean_in(&moved, &moved.n, za, zb);
     // A zone over the whole width: no way around it, the speed drops.
-    let full = GripMap::uniform(grid, 1.0)
-        .unwrap()
-        .with_zones(&[zone(0.6, -8.0)])
-        .unwrap();
+    let full = zone_map(&track, 0.6, -8.0);
     let (slow, rep) =
         optimize_with_report(&track, &t, Some(&full), &p, &ring_opts()).expect("zone OCP");
     check_kkt(&slow, &rep);
@@ -228,11 +231,8 @@ fn ring_kkt_determinism_and_theta_response() {
     assert!(v1 < 0.9 * v0, "zone speed {v1} vs {v0}");
 
     // Raising θ never makes the lap slower: a grippier zone, and 10 % more grip everywhere.
-    let hi_zone = GripMap::uniform(grid, 1.0)
-        .unwrap()
-        .with_zones(&[zone(1.2, -8.0)])
-        .unwrap();
-    let hi_all = GripMap::uniform(grid, 1.1).unwrap();
+    let hi_zone = zone_map(&track, 1.2, -8.0);
+    let hi_all = GripMap::uniform(Grid::new(track.length(), 400, 16, 8.0).unwrap(), 1.1).unwrap();
     let mut last = base.lap_time;
     for m in [&hi_zone, &hi_all] {
         let (r, rep) = optimize_with_report(&track, &t, Some(m), &p, &ring_opts()).expect("OCP");
@@ -310,4 +310,62 @@ fn yas_marina_gripmap_beats_uniform_075() {
         a.lap_time, a.iterations, a.solve_time_s, b.lap_time, b.iterations, b.solve_time_s
     );
     assert!((2.0..12.0).contains(&gain), "gain {gain} %");
+}
+
+/// `optimize_from`: started from a raceline's lateral path (any node spacing), the OCP solves
+/// the same problem: from that problem's own solution (at 5 m, and at 2.5 m) to the lap time
+/// of the band-centre start, in fewer iterations. From the θ ≡ 1 line, which runs through the
+/// zone, it ends at a KKT point too (measured: another local optimum, 25.35 vs 23.77 s, the
+/// line kept on the zone side). A bad start path is an error naming it.
+#[test]
+fn ocp_started_from_a_line_reaches_the_same_lap_in_fewer_iterations() {
+    let Some(t) = tables() else { return };
+    let track = ring();
+    let p = VehicleParams::av21();
+    let map = zone_map(&track, 0.6, 0.0);
+    let (centre, rc) = optimize_with_report(&track, &t, Some(&map), &p, &ring_opts()).unwrap();
+    check_kkt(&centre, &rc);
+    let from = |line: &Raceline| {
+        let (r, rep) =
+            optimize_from(&track, &t, Some(&map), &p, &ring_opts(), &line.s, &line.n).unwrap();
+        check_kkt(&r, &rep);
+        r
+    };
+    let own = from(&centre);
+    let fine = RacelineOptions {
+        ds: 2.5,
+        ..ring_opts()
+    };
+    let own_fine = from(&optimize(&track, &t, Some(&map), &p, &fine).unwrap());
+    let free = from(&optimize(&track, &t, None, &p, &ring_opts()).unwrap());
+    eprintln!(
+        "ring zone: centre start {:.5} s in {} it; own line {:.5} s in {} it; own 2.5 m line {:.5} s in {} it; θ≡1 line {:.5} s in {} it",
+        centre.lap_time,
+        centre.iterations,
+        own.lap_time,
+        own.iterations,
+        own_fine.lap_time,
+        own_fine.iterations,
+        free.lap_time,
+        free.iterations
+    );
+    for r in [&own, &own_fine] {
+        assert!(
+            (r.lap_time - centre.lap_time).abs() < 1e-4 * centre.lap_time,
+            "{} vs {}",
+            r.lap_time,
+            centre.lap_time
+        );
+    }
+    assert!(own.iterations < centre.iterations && own_fine.iterations < centre.iterations);
+    // Bad paths: lengths differ, s not increasing, s beyond the lap.
+    let l = track.length();
+    for (s, n, what) in [
+        (vec![0.0, 10.0], vec![0.0], "1 given"),
+        (vec![10.0, 5.0], vec![0.0, 0.0], "increasing"),
+        (vec![0.0, l + 1.0], vec![0.0, 0.0], "increasing"),
+    ] {
+        let e = optimize_from(&track, &t, Some(&map), &p, &ring_opts(), &s, &n).unwrap_err();
+        assert!(e.to_string().contains(what), "{e}");
+    }
 }

@@ -8,7 +8,7 @@ NaN or infinite inputs raise ``ValueError``. Errors from the core map to ``FileN
 file and the line, and invalid arguments).
 """
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from os import PathLike
 from typing import Any, Literal, TypedDict, final, overload
 
@@ -23,6 +23,7 @@ __all__ = [
     "RaceEnvBatchCore",
     "ScenarioCore",
     "builtin_scenarios",
+    "scenario_info",
     "builtin_tracks",
     "render_png",
     "load_gg",
@@ -109,6 +110,7 @@ def optimize_raceline(
     safety_margin: float = 0.5,
     v_max: float | None = None,
     fixed_path: float | npt.ArrayLike | None = None,
+    start: Mapping[str, npt.ArrayLike] | None = None,
     max_iter: int = 3000,
     tol: float = 1e-6,
     out: _Path | None = None,
@@ -122,7 +124,9 @@ def optimize_raceline(
     (numpy arrays) and ``lap_time_s``, ``status`` (``optimal``, ``acceptable``,
     ``fixed_path``), ``iterations``, ``solve_time_s``, ``max_violation``; writes the reference
     CSV to ``out`` when given. A failed or infeasible solve raises ``ValueError``. ``verbose``
-    (0…12) prints the solver's iteration log."""
+    (0…12) prints the solver's iteration log. ``start`` (a mapping with arrays ``s`` and
+    ``n``, e.g. an earlier result on the same track, any node spacing) starts the OCP from that
+    lateral path instead of the band centre."""
 
 def interrupt() -> None:
     """Asks every running long call (scenario runs, sessions, the raceline solve, the g-g-g-v
@@ -533,6 +537,11 @@ class RaceEnvBatchCore:
 def builtin_scenarios() -> list[str]:
     """The names of the shipped scenarios (``tracks/scenarios/*.toml``)."""
 
+def scenario_info(name: str, variant: str | None = None) -> dict[str, Any]:
+    """What ``griprace scenario list`` shows of shipped scenario ``name`` (with ``variant``
+    applied): ``name``, ``description``, ``track`` (as written), ``runs``, ``variants``; read
+    from the file alone, without loading its track or solving a raceline."""
+
 @final
 class ScenarioCore:
     """A prepared scenario: its track, ground truth and cars built, ready to run."""
@@ -586,6 +595,11 @@ class ScenarioCore:
         """The ground-truth GripMap."""
     def belief(self, run: str, car: str | None = None) -> GripMap:
         """The belief map of ``car`` (default: the measured car) in run ``run``."""
+    @property
+    def truth_line(self) -> dict[str, Any] | None:
+        """The ego's offline raceline in the run ``truth_around`` names (the columns and
+        figures of ``optimize_raceline``, plus ``run``), the truth's reference line; ``None``
+        without it."""
     def run_json(
         self,
         run: str,

@@ -355,25 +355,25 @@ def _drivers(specs: list[str] | None) -> dict[str, Any]:
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:
-    from .scenario import Scenario, builtin_scenarios
+    from .scenario import builtin_scenarios
 
     if args.action == "list":
+        from ._core import scenario_info
+        from .scenario import default_data_dir
+
+        # From the files alone: loading a scenario may solve a raceline (truth_around).
+        def track(spec: str) -> str:
+            data = spec.startswith("data:") and (args.data or default_data_dir()) is None
+            return spec + (" (needs the data: --data or $GRIPRACE_DATA)" if data else "")
+
         for name in builtin_scenarios():
-            try:
-                sc = Scenario.load(name, data_dir=args.data)
-            except (ValueError, OSError) as e:  # e.g. a real-data track without the data
-                print(f"{name:<24} (cannot load here: {e})")
-                continue
+            info = scenario_info(name)
             print(
-                f"{name:<24} runs {','.join(sc.runs):<24} "
-                f"track {sc.config['track']}: {sc.description}"
+                f"{name:<24} runs {','.join(info['runs']):<24} "
+                f"track {track(info['track'])}: {info['description']}"
             )
-            for v in sc.variants:
-                try:
-                    track = Scenario.load(name, data_dir=args.data, variant=v).config["track"]
-                except (ValueError, OSError) as e:
-                    track = f"(cannot load here: {e})"
-                print(f"  --variant {v:<13} track {track}")
+            for v in info["variants"]:
+                print(f"  --variant {v:<13} track {track(scenario_info(name, v)['track'])}")
         return 0
     if not args.name:
         raise ValueError(
@@ -453,7 +453,8 @@ def _raceline_setup(args: argparse.Namespace) -> tuple[Track, GripMap | None, di
     """The track, belief map and OCP options of ``griprace raceline``: from the command line,
     or from a scenario (its track, the measured car's belief in run ``--belief``, its
     ``[raceline]`` ds and margin and the car's speed cap, unless given)."""
-    opts = {"ds": args.ds, "gg_margin": args.gg_margin, "v_max": args.v_max}
+    opts: dict[str, Any] = {"ds": args.ds, "gg_margin": args.gg_margin, "v_max": args.v_max}
+    start = None
     if args.scenario is None:
         if args.track is None:
             raise ValueError("raceline: give a track (built-in name or file) or --scenario NAME")
@@ -482,6 +483,10 @@ def _raceline_setup(args: argparse.Namespace) -> tuple[Track, GripMap | None, di
             "v_max": car["planner"]["v_max"],
         }
         opts = {k: v if v is not None else defaults[k] for k, v in opts.items()}
+        # As the scenario solves it: from the truth's reference line where the file says so.
+        line = sc.truth_line
+        if rl.get("start_from_truth_line") and line is not None and line["run"] != run:
+            start = line
         print(
             f"scenario     {sc.name}{'' if sc.variant is None else ' (' + sc.variant + ')'}, "
             f"belief of {ego!r} in run {run!r}",
@@ -489,6 +494,7 @@ def _raceline_setup(args: argparse.Namespace) -> tuple[Track, GripMap | None, di
         )
     opts["ds"] = 2.0 if opts["ds"] is None else opts["ds"]
     opts["gg_margin"] = 0.1 if opts["gg_margin"] is None else opts["gg_margin"]
+    opts["start"] = start
     return track, gm, opts
 
 
@@ -506,6 +512,7 @@ def _optimize(track: Track, args: argparse.Namespace, gm: GripMap | None, opts: 
         max_iter=args.max_iter,
         verbose=args.verbose,
         fixed_path=np.asarray(args.fixed_path) if args.fixed_path is not None else None,
+        start=opts["start"] if args.fixed_path is None else None,
         out=args.out,
     )
 

@@ -165,6 +165,14 @@ class Scenario:
         return self.core.belief(run, car)
 
     @property
+    def truth_line(self) -> dict[str, Any] | None:
+        """The ego's offline raceline in the run ``truth_around`` names (the columns and
+        figures of ``optimize_raceline``, plus ``run``): the line the ground truth is built
+        around, and with ``raceline.start_from_truth_line`` where the other runs' OCP starts;
+        ``None`` without ``truth_around``."""
+        return self.core.truth_line
+
+    @property
     def config(self) -> dict[str, Any]:
         """The scenario with every default filled in."""
         return dict(json.loads(self.core.config_json))
