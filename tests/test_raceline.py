@@ -129,7 +129,7 @@ def test_gripmap_zone_moves_the_line_and_costs_time(gg_dir):
     assert warm["lap_time_s"] == pytest.approx(res["lap_time_s"], rel=1e-4)
     assert warm["iterations"] < res["iterations"], (warm["iterations"], res["iterations"])
     for bad, needle in (
-        ({"s": fine["s"]}, "no \"n\""),
+        ({"s": fine["s"]}, 'no "n"'),
         ({"s": fine["s"], "n": fine["n"][:-1]}, "as many s as n"),
         ({"s": fine["s"][::-1], "n": fine["n"]}, "increasing"),
     ):

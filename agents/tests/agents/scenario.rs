@@ -224,7 +224,8 @@ fn malformed_scenarios_are_rejected_with_clear_errors() {
 /// 30 m; the ground truth a plateau around the uniform model's racing line, the GripMap the
 /// shipped tuned map): the GripMap raceline is at least the paper's 5.2 % faster offline than
 /// the uniform-75 % one and its flying lap on the ground truth too; neither spins, and the
-/// GripMap lap does not slide. The scenario's own expectations agree.
+/// GripMap lap does not slide. The scenario's own expectations agree, and both runs give the
+/// release build's recorded figures bit for bit.
 #[test]
 fn yas_lap_gripmap_beats_uniform_offline_and_on_a_flying_lap() {
     if common::data_dir().is_none() {
@@ -253,6 +254,12 @@ fn yas_lap_gripmap_beats_uniform_offline_and_on_a_flying_lap() {
     assert!(verdict.iter().all(|o| o.holds), "{verdict:?}");
     for (f, o) in [(uf, uo), (gf, go)] {
         assert!((1.0..1.05).contains(&(f / o)), "flying {f} vs offline {o}");
+    }
+    // The release build's figures (recorded by `examples/golden.rs`), bit for bit.
+    let golden = golden();
+    for (run, r) in [("uniform", &u), ("gripmap", &g)] {
+        let key = format!("yas-lap/{run}");
+        assert_golden(&key, &golden[&key], serde_json::to_value(r).unwrap());
     }
 }
 
@@ -487,6 +494,40 @@ fn fnv(s: &str) -> String {
     format!("{h:016x}")
 }
 
+/// The recorded figures, `tests/golden/scenarios.json`.
+fn golden() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/golden/scenarios.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Asserts that the result `got` of run `key` ("scenario/run") has the recorded metrics and
+/// hash `want` (its wall-clock figures left out).
+fn assert_golden(key: &str, want: &serde_json::Value, mut got: serde_json::Value) {
+    // Wall-clock figures are not reproducible: out of the comparison.
+    for k in [
+        "offline_solve_time_s",
+        "cycle_ms_with_gripmap",
+        "cycle_ms_without_gripmap",
+        "overhead_ratio",
+    ] {
+        got.as_object_mut().unwrap().remove(k);
+    }
+    let mut metrics = got.clone();
+    if let Some(o) = metrics.as_object_mut() {
+        o.remove("cars");
+        o.remove("laps");
+    }
+    assert_eq!(metrics, want["metrics"], "{key}: metrics");
+    assert_eq!(
+        fnv(&serde_json::to_string(&got).unwrap()),
+        want["hash"].as_str().unwrap(),
+        "{key}: the full result (logs) differs"
+    );
+}
+
 /// Same seed, same numbers, across refactors: the shipped scenarios' runs (those fast enough
 /// for CI, on the built-in tracks) give bit-identical results — metrics and every log row —
 /// to the figures recorded in `tests/golden/scenarios.json` (`cargo run -p griprace-agents
@@ -494,45 +535,19 @@ fn fnv(s: &str) -> String {
 /// full results of every untimed shipped run hashed the same).
 #[test]
 fn shipped_scenarios_reproduce_the_recorded_figures_bit_for_bit() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/golden/scenarios.json"
-    );
-    let golden: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let golden = golden.as_object().unwrap();
     let mut checked = 0;
-    for (key, want) in golden {
+    for (key, want) in golden().as_object().unwrap() {
         if want["ci"].as_bool() != Some(true) {
             continue;
         }
         let (name, run) = key.split_once('/').unwrap();
         let p = Prepared::new(scenario::builtin(name).unwrap(), &paths(), None).unwrap();
-        let mut got = if p.scenario().learning.is_some() {
+        let got = if p.scenario().learning.is_some() {
             serde_json::to_value(p.learn_run(run, false, &mut |_| {}).unwrap()).unwrap()
         } else {
             serde_json::to_value(p.run(run, &mut |_| {}).unwrap()).unwrap()
         };
-        // Wall-clock figures are not reproducible: out of the comparison.
-        for k in [
-            "offline_solve_time_s",
-            "cycle_ms_with_gripmap",
-            "cycle_ms_without_gripmap",
-            "overhead_ratio",
-        ] {
-            got.as_object_mut().unwrap().remove(k);
-        }
-        let mut metrics = got.clone();
-        if let Some(o) = metrics.as_object_mut() {
-            o.remove("cars");
-            o.remove("laps");
-        }
-        assert_eq!(metrics, want["metrics"], "{key}: metrics");
-        assert_eq!(
-            fnv(&serde_json::to_string(&got).unwrap()),
-            want["hash"].as_str().unwrap(),
-            "{key}: the full result (logs) differs"
-        );
+        assert_golden(key, want, got);
         checked += 1;
     }
     assert!(checked >= 4, "only {checked} golden runs checked");
