@@ -21,3 +21,4 @@ pub mod learn;
 pub mod planner;
 pub mod raceline;
 pub mod scenario;
+pub mod suite;

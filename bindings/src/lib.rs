@@ -15,6 +15,7 @@ mod planner;
 mod raceline;
 mod render;
 mod scenario;
+mod suite;
 mod track;
 
 #[pymodule]
@@ -28,6 +29,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyRaceEnv>()?;
     m.add_class::<env::PyRaceEnvBatch>()?;
     m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<suite::PySuite>()?;
+    m.add_function(wrap_pyfunction!(suite::suite_aggregate, m)?)?;
+    m.add_function(wrap_pyfunction!(suite::suite_compare, m)?)?;
+    m.add_function(wrap_pyfunction!(suite::builtin_suites, m)?)?;
+    m.add_function(wrap_pyfunction!(suite::builtin_drivers, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::builtin_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::scenario_info, m)?)?;
     m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;

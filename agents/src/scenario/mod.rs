@@ -59,12 +59,12 @@ pub mod variant;
 
 pub use expect::{Expectation, Outcome};
 pub use metrics::{CarLog, METRICS, RunResult};
-pub use prepare::{LINE_EDGE, LINE_MARGIN, Paths, Prepared, line_band};
+pub use prepare::{LINE_EDGE, LINE_MARGIN, Paths, Prepared, estimate, line_band};
 pub use run::{CarDriver, PolicyOptions, RunDriver};
 pub use session::{LapRecord, SessionConfig, SessionResult};
 pub use spec::{
-    BeliefDef, CarDef, ExpectDef, LearningDef, MetricsDef, PlannerBenchDef, RacelineDef, RunDef,
-    Scenario, ScenarioKind, StartDef,
+    BeliefDef, CarDef, EstimateDef, EstimateSpec, ExpectDef, LearningDef, MetricsDef,
+    PlannerBenchDef, RacelineDef, RunDef, Scenario, ScenarioKind, StartDef,
 };
 
 use griprace_env_core::error::{Error, Result};

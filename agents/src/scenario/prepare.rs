@@ -7,13 +7,13 @@ use std::sync::Arc;
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables, av21_tables};
 use griprace_env_core::gripmap::spec::MapSpec;
-use griprace_env_core::gripmap::{GripMap, RefLine};
+use griprace_env_core::gripmap::{GripMap, RandomField, RefLine, THETA_MAX, THETA_MIN};
 use griprace_env_core::track::{Track, load_track};
 use griprace_env_core::vehicle::VehicleParams;
 use griprace_env_core::world::start::{Placement, StartConfig};
 use griprace_env_core::world::{World, WorldConfig};
 
-use super::spec::{BeliefDef, CarDef, RacelineDef, RunDef, Scenario};
+use super::spec::{BeliefDef, CarDef, EstimateSpec, RacelineDef, RunDef, Scenario};
 use crate::driver::{AgentConfig, PlannerAgent};
 use crate::planner::RacingLine;
 use crate::raceline::ocp::optimize_from;
@@ -236,6 +236,9 @@ impl Prepared {
                 // θ = 1 on the truth's grid.
                 Some(Arc::new(GripMap::uniform(*self.truth.grid(), 1.0)?))
             }
+            BeliefDef::Estimate(e) => Some(Arc::new(
+                estimate(&self.truth, &e.estimate).map_err(|e| e.context(what))?,
+            )),
             BeliefDef::Map(m) => Some(Arc::new(match m.as_ref() {
                 MapSpec::File(f) if f.path.starts_with(BUILTIN_MAP) => {
                     let map = super::builtin_map(&f.path[BUILTIN_MAP.len()..])
@@ -382,6 +385,34 @@ impl Prepared {
         n_line: &[f64],
         ds: f64,
     ) -> Result<RacingLine> {
+        let line = self.line_profile(c, belief, n_line, ds)?;
+        RacingLine::new(&self.track, &line)
+    }
+
+    /// The offline racing line of car `car` (default: the measured car) in run `run` of a race
+    /// scenario: its constant-offset path with the speed profile under its belief (what its
+    /// planner follows; a raceline scenario's OCP line is not built here).
+    pub fn racing_line_of(&self, run: &str, car: Option<&str>) -> Result<Raceline> {
+        let sc = &self.scenario;
+        let belief = self.belief_of(run, car)?;
+        let c = match car {
+            Some(name) => sc.cars.iter().find(|c| c.name == name),
+            None => sc.cars.get(self.ego()),
+        }
+        .ok_or_else(|| Error::invalid(format!("scenario {:?} has no car {car:?}", sc.name)))?;
+        let nodes = crate::raceline::profile::grid(&self.track, LINE_DS).len();
+        self.line_profile(c, Some(&belief), &vec![c.line_offset; nodes], LINE_DS)
+            .map_err(|e| e.context(format!("car {:?} racing line", c.name)))
+    }
+
+    /// The speed profile of car `c` along `n_line` under `belief` (see [`Self::profile_line`]).
+    fn line_profile(
+        &self,
+        c: &CarDef,
+        belief: Option<&GripMap>,
+        n_line: &[f64],
+        ds: f64,
+    ) -> Result<Raceline> {
         let opts = RacelineOptions {
             ds,
             v_max: Some(c.planner.v_max),
@@ -394,16 +425,40 @@ impl Prepared {
             own = GgLookup::new(&self.tables, c.line_margin, Edge::Clamp)?;
             &own
         };
-        let line = speed_profile(
+        speed_profile(
             &self.track,
             gg,
             belief,
             &VehicleParams::av21(),
             n_line,
             &opts,
-        )?;
-        RacingLine::new(&self.track, &line)
+        )
     }
+}
+
+/// The belief `e` makes of `truth` (see [`EstimateSpec`]): on the truth's grid (its first
+/// channel), θ_true +
+/// bias + a zero-mean Gaussian field, clipped to [`THETA_MIN`, `THETA_MAX`].
+pub fn estimate(truth: &GripMap, e: &EstimateSpec) -> Result<GripMap> {
+    let grid = *truth.grid();
+    let field = GripMap::random_field(
+        grid,
+        &RandomField {
+            seed: e.seed,
+            corr_length: e.corr_length,
+            mean: 1.0,
+            std: e.std,
+            min: THETA_MIN,
+            max: THETA_MAX,
+        },
+    )?;
+    let theta = truth
+        .channel(0)
+        .iter()
+        .zip(field.theta())
+        .map(|(t, f)| (t + e.bias + (f - 1.0)).clamp(THETA_MIN, THETA_MAX))
+        .collect();
+    GripMap::from_array(grid, vec![truth.channels()[0].clone()], theta)
 }
 
 /// The distance a racing line keeps from the track edges [m].

@@ -224,8 +224,67 @@ pub enum BeliefDef {
     /// `"truth"` (the ground-truth map) or `"none"` (no GripMap: a uniform θ = 1 map on the
     /// truth's grid, i.e. the reference planner's single global grip model).
     Named(String),
+    /// `{ estimate = { ... } }`: the ground truth as an estimator would know it (an error
+    /// field added, [`EstimateSpec`]).
+    Estimate(EstimateDef),
     /// A map of its own.
     Map(Box<MapSpec>),
+}
+
+/// The table `{ estimate = { ... } }` of a [`BeliefDef::Estimate`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimateDef {
+    /// The estimate's error.
+    pub estimate: EstimateSpec,
+}
+
+fn estimate_std() -> f64 {
+    0.03
+}
+fn estimate_corr() -> f64 {
+    40.0
+}
+
+/// An estimate of the ground truth: θ_true + `bias` + a smooth Gaussian error field (standard
+/// deviation `std`, correlation length `corr_length`, from `seed`), clipped to [0, 3] — the
+/// belief a grip estimator leaves after some laps, neither the truth nor unrelated to it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimateSpec {
+    /// Standard deviation of the error (0.03), in [0, 0.5].
+    #[serde(default = "estimate_std")]
+    pub std: f64,
+    /// Correlation length of the error [m] (40), in [1, 1000].
+    #[serde(default = "estimate_corr")]
+    pub corr_length: f64,
+    /// A constant offset (0; negative: a conservative estimate), in [-0.5, 0.5].
+    #[serde(default)]
+    pub bias: f64,
+    /// Seed of the error field (0).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl EstimateSpec {
+    /// Checks the ranges; `what` names the field.
+    pub fn validate(&self, what: &str) -> Result<()> {
+        let bad = |k: &str, v: f64, r: &str| {
+            Err(Error::invalid(format!(
+                "{what}.estimate.{k} = {v} must lie in {r}"
+            )))
+        };
+        if !(self.std.is_finite() && (0.0..=0.5).contains(&self.std)) {
+            return bad("std", self.std, "[0, 0.5]");
+        }
+        if !(self.corr_length.is_finite() && (1.0..=1000.0).contains(&self.corr_length)) {
+            return bad("corr_length", self.corr_length, "[1, 1000] m");
+        }
+        if !(self.bias.is_finite() && (-0.5..=0.5).contains(&self.bias)) {
+            return bad("bias", self.bias, "[-0.5, 0.5]");
+        }
+        Ok(())
+    }
 }
 
 /// One run of a scenario.
@@ -626,6 +685,7 @@ fn check_belief(b: &BeliefDef, what: &str) -> Result<()> {
         BeliefDef::Named(n) => Err(Error::invalid(format!(
             "{what} = {n:?}: expected \"truth\", \"none\" or a map table"
         ))),
+        BeliefDef::Estimate(e) => e.estimate.validate(what),
         BeliefDef::Map(_) => Ok(()),
     }
 }

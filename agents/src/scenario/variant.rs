@@ -47,7 +47,7 @@ impl Scenario {
 }
 
 /// Merges `overlay` into `doc` (see [`Scenario::variants`]).
-fn merge(doc: &mut toml::Table, overlay: &toml::Table) {
+pub(crate) fn merge(doc: &mut toml::Table, overlay: &toml::Table) {
     for (k, v) in overlay {
         match (doc.get_mut(k), v) {
             (Some(toml::Value::Table(d)), toml::Value::Table(o)) => merge(d, o),

@@ -13,6 +13,7 @@
 mod common;
 
 mod agent;
+mod benchmark;
 mod control;
 mod env;
 mod fuzz_scenario;

@@ -11,6 +11,7 @@ Run as ``griprace ...`` (installed script), ``python -m griprace ...`` or
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -670,6 +671,77 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planner_opts(items: list[str] | None) -> dict[str, Any]:
+    """``KEY=VALUE`` planner options, the values read as JSON (numbers, true/false) or kept
+    as strings."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--planner {item!r}: expected KEY=VALUE, e.g. w_grip=1000")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from . import benchmark
+
+    if args.action == "list":
+        for s in benchmark.list_suites():
+            print(f"{s['id']}: {s['description']} ({s['episodes']} episodes)")
+            for sit in s["situations"]:
+                data = "  (needs the data)" if str(sit["track"]).startswith("data:") else ""
+                print(f"  {sit['name']:<24} {sit['seeds']} seeds  {sit['description']}{data}")
+        print("drivers: " + ", ".join(f"builtin:{d}" for d in benchmark.builtin_drivers())
+              + ", MODULE:CLASS or path/to/file.py:CLASS")
+        return 0
+    if args.action == "compare":
+        if len(args.names) != 2:
+            raise ConfigError("benchmark compare takes two results files: A.json B.json")
+        c = benchmark.compare(args.names[0], args.names[1])
+        print(json.dumps(c, indent=1) if args.json else benchmark.format_comparison(c))
+        return 0
+    suite = args.names[0] if args.names else "overtake-v0"
+    if len(args.names) > 1:
+        raise ConfigError(f"benchmark {args.action} takes one suite, got {args.names}")
+    sits = None if args.situations is None else args.situations.split(",")
+    if args.action == "leaderboard":
+        text = benchmark.leaderboard(
+            suite, out=args.out or "docs/leaderboard", seeds=args.seeds, workers=args.workers,
+            executor=args.executor, address=args.address, progress=not args.quiet,
+            data_dir=args.data,
+        )
+        print(text)
+        return 0
+    try:
+        res = benchmark.run(
+            suite,
+            args.driver,
+            seeds=args.seeds,
+            situations=sits,
+            workers=args.workers,
+            executor=args.executor,
+            address=args.address,
+            out=args.out,
+            progress=not args.quiet,
+            data_dir=args.data,
+            planner_options=_planner_opts(args.planner),
+        )
+    except benchmark.BenchmarkInterrupted as e:
+        print(benchmark.format_table(e.results), file=sys.stderr)
+        print(f"griprace: {e}", file=sys.stderr)
+        return 130
+    print(json.dumps(res, indent=1) if args.json else benchmark.format_table(res))
+    for err in res["errors"]:
+        print(f"episode {err['episode']} failed: {err['error']}", file=sys.stderr)
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
+
+
 def _count(lo: int, hi: int) -> Any:
     """An argparse type: a whole number in [lo, hi] (else a usage error, exit 2)."""
 
@@ -965,11 +1037,49 @@ def build_parser() -> argparse.ArgumentParser:
         "--data", default=None, help="data directory (default $GRIPRACE_DATA or ../shared/data)"
     )
     ds.set_defaults(func=cmd_dataset)
+    bm = sub.add_parser(
+        "benchmark", help="run a driver on a benchmark suite (overtake-v0), compare results"
+    )
+    bm.add_argument(
+        "action",
+        choices=["list", "run", "compare", "leaderboard"],
+        help="list the suites; run one; compare two results files; regenerate the leaderboard",
+    )
+    bm.add_argument(
+        "names", nargs="*", default=[], help="run/leaderboard: the suite (default overtake-v0) "
+        "or a suite file; compare: A.json B.json (results files or their directories)",
+    )
+    bm.add_argument(
+        "--driver",
+        default="builtin:gripmap",
+        help="builtin:NAME (gripmap, global, hard, cautious, truth), MODULE:CLASS or "
+        "path/to/file.py:CLASS (default builtin:gripmap)",
+    )
+    bm.add_argument(
+        "--planner", action="append", default=None, metavar="KEY=VALUE",
+        help="a planner option over a built-in driver's (repeatable), e.g. w_grip=1000",
+    )
+    bm.add_argument("--seeds", type=_count(1, 10_000), default=None,
+                    help="episodes per situation (default: the suite's)")
+    bm.add_argument("--situations", default=None, help="comma-separated situations (default all)")
+    bm.add_argument("--workers", type=_count(1, 1024), default=1,
+                    help="episodes in parallel (default 1; the same results)")
+    bm.add_argument("--executor", choices=["local", "ray"], default="local",
+                    help="local processes (default) or Ray tasks (pip install 'griprace[ray]')")
+    bm.add_argument("--address", default=None, help="with --executor ray: the cluster's address")
+    bm.add_argument("--out", default=None,
+                    help="directory for results.json, table.txt and the plots")
+    bm.add_argument("--json", action="store_true", help="print the results as JSON")
+    bm.add_argument("--quiet", action="store_true", help="no progress bar")
+    bm.add_argument(
+        "--data", default=None, help="data directory (default $GRIPRACE_DATA or ../shared/data)"
+    )
+    bm.set_defaults(func=cmd_benchmark)
     return p
 
 
 #: The commands whose ``--out`` is a directory; the others' is a file.
-_OUT_DIRS = {"demo", "scenario", "gg", "learn"}
+_OUT_DIRS = {"demo", "scenario", "gg", "learn", "benchmark"}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

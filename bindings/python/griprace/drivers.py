@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LaneKeeper"]
+__all__ = ["LaneKeeper", "PolicyDriver"]
 
 #: Steering limit δ_max of the default car (Dallara AV21) [rad]: ``actuator`` actions scale it.
 DELTA_MAX = 0.43
@@ -40,13 +40,16 @@ class LaneKeeper:
         k_v: float = 0.2,
     ) -> None:
         self.n_ref = n_ref
+        self._n_ref_given = n_ref
         self.v_ref = v_ref
         self.k_n, self.k_heading, self.k_v = k_n, k_heading, k_v
         self._idx: dict[str, int] = {}
 
     def reset(self, spec: dict[str, Any]) -> None:
-        """Called once before the first action: learns where the fields are."""
+        """Called once before the first action of a run: learns where the fields are (and
+        forgets the offset of an earlier run)."""
         self._idx = {name: i for i, name in enumerate(spec["obs_names"])}
+        self.n_ref = self._n_ref_given
 
     def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> tuple[float, float]:
         """``[steer, drive/brake]`` in [-1, 1]."""
@@ -62,3 +65,32 @@ class LaneKeeper:
         steer = float(np.clip(delta / DELTA_MAX, -1.0, 1.0))
         drive = float(np.clip(self.k_v * (self.v_ref - speed), -1.0, 1.0))
         return steer, drive
+
+
+class PolicyDriver:
+    """A trained policy as a driver (a scenario car, or the ego of a benchmark suite):
+    ``policy`` is an object with ``predict(obs, deterministic=...)`` (a Stable-Baselines3
+    model: its ``(action, state)`` is unpacked) or a callable ``f(obs) -> action``, trained on
+    ``GripRace-v0``'s observation (the default layout) in ``action_mode``."""
+
+    def __init__(
+        self,
+        policy: Any,
+        action_mode: str = "actuator",
+        period: float | None = None,
+        deterministic: bool = True,
+    ) -> None:
+        if not (hasattr(policy, "predict") or callable(policy)):
+            raise TypeError("PolicyDriver: expected an object with predict(obs) or a callable")
+        self.policy = policy
+        self.action_mode = action_mode
+        if period is not None:
+            self.period = period
+        self.deterministic = deterministic
+
+    def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> Any:
+        """The policy's action for ``obs``."""
+        if hasattr(self.policy, "predict"):
+            out = self.policy.predict(obs, deterministic=self.deterministic)
+            return out[0] if isinstance(out, tuple) else out
+        return self.policy(obs)

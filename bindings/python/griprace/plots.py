@@ -587,3 +587,112 @@ def plot_learning(evaluation: Mapping[str, Any], run: str | None = None) -> Figu
             a.set_ylabel("n [m] (left +)")
     fig.colorbar(image, ax=fig.axes[1:], label="θ", shrink=0.9)
     return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# benchmark suites
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    fig.tight_layout()
+    with atomic_open(path) as f:
+        fig.savefig(f, dpi=DPI, format="png")
+    return path
+
+
+def plot_benchmark_scores(results: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> Axes:
+    """The mean score with its interval per situation and overall, one bar group per driver
+    (``results``: what :func:`griprace.benchmark.run` returned, one per driver)."""
+    ax = ax if ax is not None else _new_axes()
+    sits = list(results[0]["aggregate"]["situations"])
+    names = [s["situation"] for s in sits] + ["headline"]
+    x = np.arange(len(names), dtype=float)
+    width = 0.8 / max(len(results), 1)
+    for k, r in enumerate(results):
+        agg = r["aggregate"]
+        per = {s["situation"]: s["score"] for s in agg["situations"]}
+        iv = [per.get(n, {"mean": np.nan, "lo": np.nan, "hi": np.nan}) for n in names[:-1]]
+        iv.append(agg["score"])
+        mean = np.array([v["mean"] for v in iv], dtype=float)
+        err = np.array([[v["mean"] - v["lo"] for v in iv], [v["hi"] - v["mean"] for v in iv]])
+        ax.bar(x + (k - (len(results) - 1) / 2) * width, mean, width, yerr=err, capsize=2,
+               label=str(r["driver"]))
+    ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("score (mean, 95 % CI)")
+    ax.set_title(f"{results[0]['suite']}: score per situation")
+    ax.legend(fontsize=7)
+    return ax
+
+
+def plot_benchmark_outcomes(results: Mapping[str, Any], ax: Axes | None = None) -> Axes:
+    """Per situation, the shares of its episodes that passed, stayed behind cleanly, spun,
+    touched a car, or failed."""
+    ax = ax if ax is not None else _new_axes()
+    sits = list(dict.fromkeys(e["situation"] for e in results["episodes"]))
+    kinds = ("passed", "stayed behind", "spun", "contact", "failed")
+    colours = ("tab:green", "tab:blue", "tab:red", "tab:orange", "0.5")
+    shares = np.zeros((len(kinds), len(sits)))
+    for j, s in enumerate(sits):
+        eps = [e for e in results["episodes"] if e["situation"] == s]
+        for e in eps:
+            if not e["ok"]:
+                k = 4
+            elif e["spun"]:
+                k = 2
+            elif e["contacts"] > 0:
+                k = 3
+            elif e["pass_completed"]:
+                k = 0
+            else:
+                k = 1
+            shares[k, j] += 1 / len(eps)
+    bottom = np.zeros(len(sits))
+    for k, (kind, c) in enumerate(zip(kinds, colours, strict=True)):
+        ax.bar(np.arange(len(sits)), shares[k], bottom=bottom, color=c, label=kind)
+        bottom += shares[k]
+    ax.set_xticks(np.arange(len(sits)), sits, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("share of episodes")
+    ax.set_title(f"{results['suite']} · {results['driver']}: outcomes")
+    ax.legend(fontsize=7)
+    return ax
+
+
+def plot_benchmark_trace(situation: str, traces: Sequence[Mapping[str, Any]],
+                         ax: Axes | None = None) -> Axes:
+    """The cars' lateral offset over arc length in one episode (the ego first, bold)."""
+    ax = ax if ax is not None else _new_axes()
+    for k, tr in enumerate(traces):
+        s, n = break_wraps(tr["s"], tr["n"])
+        ax.plot(s, n, lw=2.0 if k == 0 else 1.0,
+                color=None if k == 0 else _OTHER_CAR_COLOUR, label=tr["name"])
+    ax.set_xlabel("s [m]")
+    ax.set_ylabel("n [m] (left +)")
+    ax.set_title(f"{situation}: trajectories (episode 0)")
+    ax.legend(fontsize=7)
+    return ax
+
+
+def benchmark_figures(
+    results: Sequence[Mapping[str, Any]],
+    out_dir: str | PathLike[str],
+    traces: Mapping[str, Sequence[Mapping[str, Any]]],
+    prefix: str = "",
+) -> list[Path]:
+    """Writes ``PREFIXscore.png`` (every driver of ``results``), for a single driver
+    ``PREFIXoutcomes.png``, and ``PREFIXtrajectory-SITUATION.png`` for each situation in
+    ``traces``, into ``out_dir``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, ax = _new_figure()
+    plot_benchmark_scores(results, ax)
+    paths = [_save(fig, out / f"{prefix}score.png")]
+    if len(results) == 1:
+        fig, ax = _new_figure()
+        plot_benchmark_outcomes(results[0], ax)
+        paths.append(_save(fig, out / f"{prefix}outcomes.png"))
+    for sit, tr in traces.items():
+        fig, ax = _new_figure()
+        plot_benchmark_trace(sit, tr, ax)
+        paths.append(_save(fig, out / f"{prefix}trajectory-{_file_stem(sit)}.png"))
+    return paths
