@@ -313,7 +313,7 @@ impl Suite {
             .map_err(|e| toml_error(text, origin, &e).context(format!("suite {origin}")))?;
         s.base = base;
         s.validate()
-            .map_err(|e| e.context(format!("suite {origin}")))?;
+            .map_err(|e| e.into_config().context(format!("suite {origin}")))?;
         Ok(s)
     }
 
@@ -402,6 +402,7 @@ impl Suite {
                     self.id(),
                     self.situations.iter().map(|s| &s.name).collect::<Vec<_>>()
                 ))
+                .into_config()
             })
     }
 
@@ -560,7 +561,8 @@ impl Suite {
     pub fn check(&self) -> Result<()> {
         for ep in self.episodes(Some(1), None)? {
             let s = self.situation(&ep.situation)?;
-            self.episode_scenario(&ep, &s.belief, &toml::Table::new())?;
+            self.episode_scenario(&ep, &s.belief, &toml::Table::new())
+                .map_err(Error::into_config)?;
         }
         Ok(())
     }

@@ -534,6 +534,71 @@ class RaceEnvBatchCore:
     def render(self, env: int = 0, width: int = 600, height: int = 450) -> npt.NDArray[np.uint8]:
         """A ``(height, width, 3)`` uint8 frame of env ``env``."""
 
+@final
+class SuiteCore:
+    """A benchmark suite, loaded: its situations and episodes, ready to run."""
+
+    @staticmethod
+    def load(name_or_path: str, data_dir: _Path | None = None) -> SuiteCore:
+        """A shipped suite by id (``"overtake-v0"``), or a suite file (``.toml``); ``data_dir``:
+        where ``data:`` track paths point. Every situation's first episode is built: a bad
+        scenario name, variant, path or value raises ``ValueError`` naming the situation."""
+    @property
+    def id(self) -> str:
+        """The suite's id (``NAME-vVERSION``)."""
+    @property
+    def version(self) -> int:
+        """Its version."""
+    @property
+    def description(self) -> str:
+        """What it measures."""
+    @property
+    def seeds(self) -> int:
+        """Episodes per situation by default."""
+    @property
+    def config_json(self) -> str:
+        """The suite (every default filled in) as JSON."""
+    @property
+    def situations(self) -> list[dict[str, Any]]:
+        """The situations: ``name``, ``description``, ``scenario``, ``variant``, ``track``,
+        ``seeds``, ``vary``."""
+    def episodes(
+        self, seeds: int | None = None, situations: list[str] | None = None
+    ) -> list[tuple[str, int, int]]:
+        """The episodes as ``(situation, index, seed)``, in suite order."""
+    def episode_scenario_json(self, situation: str, index: int) -> str:
+        """The scenario of an episode as JSON (its variations drawn, its one run)."""
+    def run_episode_json(
+        self,
+        situation: str,
+        index: int,
+        driver: Any | None = None,
+        builtin: str | None = None,
+        name: str | None = None,
+        traces: bool = False,
+        options_json: str | None = None,
+    ) -> str:
+        """Runs one episode with ``driver`` (a Python driver) or the built-in planner
+        ``builtin`` (a baseline name or a JSON spec) and returns its record as JSON; a failing
+        driver or scenario gives a record with ``ok = false``. Ctrl-C raises
+        ``KeyboardInterrupt``."""
+
+def suite_aggregate(
+    results_json: str, resamples: int = 2000, level: float = 0.95, seed: int = 0
+) -> str:
+    """The aggregate of one driver's episode records (a JSON list), as JSON."""
+
+def suite_compare(
+    a_json: str, b_json: str, resamples: int = 2000, level: float = 0.95, seed: int = 0
+) -> str:
+    """Driver ``b`` against driver ``a`` on their common episodes, paired, as JSON."""
+
+def builtin_suites() -> list[str]:
+    """The ids of the shipped suites."""
+
+def builtin_drivers() -> list[str]:
+    """The names of the built-in baseline drivers (``builtin:NAME``)."""
+
 def builtin_scenarios() -> list[str]:
     """The names of the shipped scenarios (``tracks/scenarios/*.toml``)."""
 

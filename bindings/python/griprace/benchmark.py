@@ -178,8 +178,8 @@ def _driver_ref(driver: Any, planner_options: Mapping[str, Any] | None) -> tuple
             f"driver: expected builtin:NAME, a Planner, module:Class, a class, an object with "
             f"act(obs, info) or a callable, got {type(driver).__name__}"
         )
-    name = getattr(driver, "__qualname__", None) if not hasattr(driver, "act") else None
-    return "object", driver, name or type(driver).__qualname__
+    own = None if hasattr(driver, "act") else getattr(driver, "__qualname__", None)
+    return "object", driver, str(own or type(driver).__qualname__)
 
 
 _SUITES: dict[tuple[str, str | None], SuiteCore] = {}
@@ -280,9 +280,7 @@ def run(
     kind, payload, name = _driver_ref(driver, planner_options)
     eps = core.episodes(seeds, None if situations is None else list(situations))
     keep = (out is not None) if traces is None else traces
-    tasks = [
-        (ref, data, kind, payload, name, sit, idx, keep and idx == 0) for sit, idx, _ in eps
-    ]
+    tasks = [(ref, data, kind, payload, name, sit, idx, keep and idx == 0) for sit, idx, _ in eps]
     records: list[dict[str, Any] | None] = [None] * len(tasks)
     walls: list[float] = [0.0] * len(tasks)
     bar: Callable[[int, int, Mapping[str, Any]], object] | None
@@ -375,7 +373,9 @@ def _fmt(v: Any, spec: str = ".1f") -> str:
 def format_table(results: Mapping[str, Any]) -> str:
     """The results as a text table: one row per situation and the headline score."""
     agg = results.get("aggregate")
-    head = f"{results['suite']} · driver {results['driver']} · griprace {results['griprace_version']}"
+    head = (
+        f"{results['suite']} · driver {results['driver']} · griprace {results['griprace_version']}"
+    )
     if not agg:
         return head + "\n(no episodes)"
     lines = [
@@ -439,9 +439,7 @@ def compare(
     ra = a if isinstance(a, Mapping) else load_results(a)
     rb = b if isinstance(b, Mapping) else load_results(b)
     if ra["suite"] != rb["suite"]:
-        raise ConfigError(
-            f"the results are of different suites: {ra['suite']} and {rb['suite']}"
-        )
+        raise ConfigError(f"the results are of different suites: {ra['suite']} and {rb['suite']}")
     return dict(
         json.loads(suite_compare(json.dumps(ra["episodes"]), json.dumps(rb["episodes"]), resamples))
     )

@@ -695,8 +695,11 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
             for sit in s["situations"]:
                 data = "  (needs the data)" if str(sit["track"]).startswith("data:") else ""
                 print(f"  {sit['name']:<24} {sit['seeds']} seeds  {sit['description']}{data}")
-        print("drivers: " + ", ".join(f"builtin:{d}" for d in benchmark.builtin_drivers())
-              + ", MODULE:CLASS or path/to/file.py:CLASS")
+        print(
+            "drivers: "
+            + ", ".join(f"builtin:{d}" for d in benchmark.builtin_drivers())
+            + ", MODULE:CLASS or path/to/file.py:CLASS"
+        )
         return 0
     if args.action == "compare":
         if len(args.names) != 2:
@@ -710,8 +713,13 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     sits = None if args.situations is None else args.situations.split(",")
     if args.action == "leaderboard":
         text = benchmark.leaderboard(
-            suite, out=args.out or "docs/leaderboard", seeds=args.seeds, workers=args.workers,
-            executor=args.executor, address=args.address, progress=not args.quiet,
+            suite,
+            out=args.out or "docs/leaderboard",
+            seeds=args.seeds,
+            workers=args.workers,
+            executor=args.executor,
+            address=args.address,
+            progress=not args.quiet,
             data_dir=args.data,
         )
         print(text)
@@ -1046,7 +1054,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="list the suites; run one; compare two results files; regenerate the leaderboard",
     )
     bm.add_argument(
-        "names", nargs="*", default=[], help="run/leaderboard: the suite (default overtake-v0) "
+        "names",
+        nargs="*",
+        default=[],
+        help="run/leaderboard: the suite (default overtake-v0) "
         "or a suite file; compare: A.json B.json (results files or their directories)",
     )
     bm.add_argument(
@@ -1056,19 +1067,35 @@ def build_parser() -> argparse.ArgumentParser:
         "path/to/file.py:CLASS (default builtin:gripmap)",
     )
     bm.add_argument(
-        "--planner", action="append", default=None, metavar="KEY=VALUE",
+        "--planner",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
         help="a planner option over a built-in driver's (repeatable), e.g. w_grip=1000",
     )
-    bm.add_argument("--seeds", type=_count(1, 10_000), default=None,
-                    help="episodes per situation (default: the suite's)")
+    bm.add_argument(
+        "--seeds",
+        type=_count(1, 10_000),
+        default=None,
+        help="episodes per situation (default: the suite's)",
+    )
     bm.add_argument("--situations", default=None, help="comma-separated situations (default all)")
-    bm.add_argument("--workers", type=_count(1, 1024), default=1,
-                    help="episodes in parallel (default 1; the same results)")
-    bm.add_argument("--executor", choices=["local", "ray"], default="local",
-                    help="local processes (default) or Ray tasks (pip install 'griprace[ray]')")
+    bm.add_argument(
+        "--workers",
+        type=_count(1, 1024),
+        default=1,
+        help="episodes in parallel (default 1; the same results)",
+    )
+    bm.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="local processes (default) or Ray tasks (pip install 'griprace[ray]')",
+    )
     bm.add_argument("--address", default=None, help="with --executor ray: the cluster's address")
-    bm.add_argument("--out", default=None,
-                    help="directory for results.json, table.txt and the plots")
+    bm.add_argument(
+        "--out", default=None, help="directory for results.json, table.txt and the plots"
+    )
     bm.add_argument("--json", action="store_true", help="print the results as JSON")
     bm.add_argument("--quiet", action="store_true", help="no progress bar")
     bm.add_argument(

@@ -64,8 +64,8 @@ def map_tasks(
     if executor == "ray":
         _map_ray(fn, tasks, on_result, workers, address)
     elif executor == "thread":
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(fn, t): k for k, t in enumerate(tasks)}
+        with ThreadPoolExecutor(max_workers=workers) as threads:
+            futures = {threads.submit(fn, t): k for k, t in enumerate(tasks)}
             try:
                 for f in as_completed(futures):
                     on_result(futures[f], f.result())
@@ -101,9 +101,7 @@ def _map_ray(
     try:
         import ray
     except ImportError:  # pragma: no cover - depends on the install
-        raise ConfigError(
-            "executor = 'ray' needs Ray: pip install 'griprace[ray]'"
-        ) from None
+        raise ConfigError("executor = 'ray' needs Ray: pip install 'griprace[ray]'") from None
     started = False
     if not ray.is_initialized():
         if address is None:

@@ -615,8 +615,14 @@ def plot_benchmark_scores(results: Sequence[Mapping[str, Any]], ax: Axes | None 
         iv.append(agg["score"])
         mean = np.array([v["mean"] for v in iv], dtype=float)
         err = np.array([[v["mean"] - v["lo"] for v in iv], [v["hi"] - v["mean"] for v in iv]])
-        ax.bar(x + (k - (len(results) - 1) / 2) * width, mean, width, yerr=err, capsize=2,
-               label=str(r["driver"]))
+        ax.bar(
+            x + (k - (len(results) - 1) / 2) * width,
+            mean,
+            width,
+            yerr=err,
+            capsize=2,
+            label=str(r["driver"]),
+        )
     ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
     ax.set_ylim(0, 105)
     ax.set_ylabel("score (mean, 95 % CI)")
@@ -658,14 +664,20 @@ def plot_benchmark_outcomes(results: Mapping[str, Any], ax: Axes | None = None) 
     return ax
 
 
-def plot_benchmark_trace(situation: str, traces: Sequence[Mapping[str, Any]],
-                         ax: Axes | None = None) -> Axes:
+def plot_benchmark_trace(
+    situation: str, traces: Sequence[Mapping[str, Any]], ax: Axes | None = None
+) -> Axes:
     """The cars' lateral offset over arc length in one episode (the ego first, bold)."""
     ax = ax if ax is not None else _new_axes()
     for k, tr in enumerate(traces):
         s, n = break_wraps(tr["s"], tr["n"])
-        ax.plot(s, n, lw=2.0 if k == 0 else 1.0,
-                color=None if k == 0 else _OTHER_CAR_COLOUR, label=tr["name"])
+        ax.plot(
+            s,
+            n,
+            lw=2.0 if k == 0 else 1.0,
+            color=None if k == 0 else _OTHER_CAR_COLOUR,
+            label=tr["name"],
+        )
     ax.set_xlabel("s [m]")
     ax.set_ylabel("n [m] (left +)")
     ax.set_title(f"{situation}: trajectories (episode 0)")

@@ -1,0 +1,200 @@
+"""The benchmark suites (griprace.benchmark): a Python driver through the suite, the
+executors' equivalence (one process, a process pool, a local Ray instance), bad drivers, the
+results' schema, compare, the CLI and Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from griprace import ConfigError, benchmark
+from griprace.cli import main
+
+HERE = Path(__file__).resolve().parent
+DRIVERS = HERE / "bench_drivers.py"
+# Two built-in situations, one episode each: what most tests run (about 2 s an episode).
+TWO = ["oval-dusty-outside", "oval-wet-patch"]
+
+EPISODE_KEYS = {
+    "suite", "situation", "index", "seed", "params", "driver", "ok", "error", "cars_ahead",
+    "cars_passed", "pass_completed", "time_to_pass_s", "closest_approach_m", "contacts", "spun",
+    "spin_time_s", "off_track_s", "peak_planned_true_utilisation", "peak_true_utilisation",
+    "overuse_s", "time_lost_s", "progress", "distance_m", "sim_time_s", "score",
+}  # fmt: skip
+
+
+def _same(a: dict, b: dict) -> None:
+    """Two results agree on everything but the timing."""
+    assert a["episodes"] == b["episodes"]
+    assert a["aggregate"] == b["aggregate"]
+
+
+def test_the_shipped_suite_lists_its_situations(capsys: pytest.CaptureFixture[str]) -> None:
+    suites = benchmark.list_suites()
+    ov = next(s for s in suites if s["id"] == "overtake-v0")
+    names = [s["name"] for s in ov["situations"]]
+    assert len(names) >= 7 and set(TWO) <= set(names)
+    assert any(str(s["track"]).startswith("data:") for s in ov["situations"])
+    assert ov["episodes"] == 8 * len(names)
+    assert main(["benchmark", "list"]) == 0
+    out = capsys.readouterr().out
+    assert "overtake-v0" in out and "oval-wet-patch" in out and "builtin:truth" in out
+
+
+def test_a_python_driver_runs_through_the_suite(tmp_path: Path) -> None:
+    spec = f"{DRIVERS}:SetupLaneKeeper"
+    res = benchmark.run("overtake-v0", spec, seeds=1, situations=TWO, out=tmp_path)
+    assert res["complete"] and not res["errors"]
+    assert [e["situation"] for e in res["episodes"]] == TWO
+    for e in res["episodes"]:
+        assert set(e) == EPISODE_KEYS
+        assert e["ok"] and e["driver"] == "SetupLaneKeeper"
+        assert e["peak_planned_true_utilisation"] == 0.0  # no planner: nothing planned
+        assert 0.0 <= e["score"] <= 100.0
+        assert e["params"]["defender_cap_mps"] > 60.0
+    # The same driver as a class and as an object: the same results.
+    sys.path.insert(0, str(HERE))
+    try:
+        import bench_drivers
+
+        by_class = benchmark.run(
+            "overtake-v0", bench_drivers.SetupLaneKeeper, seeds=1, situations=TWO
+        )
+        by_object = benchmark.run(
+            "overtake-v0", bench_drivers.SetupLaneKeeper(), seeds=1, situations=TWO
+        )
+    finally:
+        sys.path.remove(str(HERE))
+    _same(res, by_class)
+    _same(res, by_object)
+    # What was written: the results, the table, the pictures.
+    assert benchmark.load_results(tmp_path) == json.loads((tmp_path / "results.json").read_text())
+    assert "headline score" in (tmp_path / "table.txt").read_text()
+    for png in ["score.png", "outcomes.png", *(f"trajectory-{s}.png" for s in TWO)]:
+        assert (tmp_path / png).stat().st_size > 1000, png
+
+
+def test_results_schema_and_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a = benchmark.run("overtake-v0", "builtin:global", seeds=1, situations=TWO, out=tmp_path / "a")
+    b = benchmark.run("overtake-v0", "builtin:gripmap", seeds=1, situations=TWO, out=tmp_path / "b")
+    for r in (a, b):
+        assert r["schema"] == benchmark.SCHEMA_VERSION
+        assert r["suite"] == "overtake-v0" and r["suite_version"] == 0
+        assert r["griprace_version"]
+        assert r["situations"] == TWO
+        agg = r["aggregate"]
+        assert agg["episodes"] == 2 and len(agg["situations"]) == 2
+        s = agg["score"]
+        assert s["lo"] <= s["mean"] <= s["hi"]
+        assert s["mean"] == pytest.approx(sum(x["score"]["mean"] for x in agg["situations"]) / 2)
+    # The paper's incident: one global model spins on the dusty outside, the GripMap does not.
+    ga = {e["situation"]: e for e in a["episodes"]}
+    gb = {e["situation"]: e for e in b["episodes"]}
+    assert ga["oval-dusty-outside"]["spun"] and ga["oval-dusty-outside"]["score"] == 0.0
+    assert not gb["oval-dusty-outside"]["spun"] and gb["oval-dusty-outside"]["score"] > 50.0
+    c = benchmark.compare(tmp_path / "a", tmp_path / "b")
+    assert c["a"] == "builtin:global" and c["b"] == "builtin:gripmap"
+    assert c["diff"]["mean"] > 0
+    assert main(["benchmark", "compare", str(tmp_path / "a"), str(tmp_path / "b")]) == 0
+    assert "builtin:gripmap − builtin:global" in capsys.readouterr().out
+    (tmp_path / "bad.json").write_text('{"schema": 99}')
+    with pytest.raises(ConfigError, match="not a results file"):
+        benchmark.load_results(tmp_path / "bad.json")
+    assert main(["benchmark", "compare", str(tmp_path / "a")]) == 2
+
+
+def test_bad_drivers_fail_their_episodes_and_the_rest_runs() -> None:
+    for cls, want in [
+        ("Raises", "boom in the wet"),
+        ("ReturnsNaN", "must be finite"),
+        ("WrongShape", "returned 3 values"),
+        ("SetupRaises", "no setup today"),
+        ("Peeks", "never sees the ground truth"),
+    ]:
+        res = benchmark.run("overtake-v0", f"{DRIVERS}:{cls}", seeds=1, situations=TWO)
+        assert res["complete"], cls
+        bad = [e for e in res["episodes"] if not e["ok"]]
+        assert bad, cls
+        for e in bad:
+            assert want in e["error"], (cls, e["error"])
+            assert e["score"] == 0.0
+        assert {x["episode"] for x in res["errors"]} == {f"{e['situation']}/0" for e in bad}
+        if cls == "Raises":
+            # Only the wet patch raised: the dusty outside ran to its end.
+            ok = [e for e in res["episodes"] if e["ok"]]
+            assert [e["situation"] for e in ok] == ["oval-dusty-outside"]
+    with pytest.raises(ConfigError, match="no such built-in driver"):
+        benchmark.run("overtake-v0", "builtin:nope", seeds=1)
+    with pytest.raises(ConfigError, match="no situation"):
+        benchmark.run("overtake-v0", "builtin:truth", seeds=1, situations=["nope"])
+    with pytest.raises(ConfigError, match="executor"):
+        benchmark.run("overtake-v0", "builtin:truth", seeds=1, situations=TWO, executor="x")
+
+
+def test_executors_give_the_same_results() -> None:
+    kw: dict[str, Any] = {"seeds": 2, "situations": TWO}
+    one = benchmark.run("overtake-v0", "builtin:gripmap", **kw)
+    two = benchmark.run("overtake-v0", "builtin:gripmap", workers=2, **kw)
+    _same(one, two)
+    assert two["timing"]["workers"] == 2
+    # Options over a baseline reach the planner (and its name).
+    kw1: dict[str, Any] = {"seeds": 1, "situations": TWO[:1]}
+    opt = benchmark.run(
+        "overtake-v0", "builtin:gripmap", planner_options={"friction_filter": True}, **kw1
+    )
+    hard = benchmark.run("overtake-v0", "builtin:hard", **kw1)
+    assert opt["driver"] == "builtin:gripmap[friction_filter=True]"
+    assert [e["score"] for e in opt["episodes"]] == [e["score"] for e in hard["episodes"]]
+
+
+def test_the_ray_executor_gives_the_same_results() -> None:
+    if os.environ.get("CI"):
+        import ray  # CI installs the Ray extra: a missing Ray fails here
+    else:
+        ray = pytest.importorskip("ray")
+    kw: dict[str, Any] = {"seeds": 1, "situations": TWO}
+    spec = f"{DRIVERS}:SetupLaneKeeper"
+    local = benchmark.run("overtake-v0", spec, **kw)
+    # One local Ray instance for both runs (a run starts and stops one itself otherwise).
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        on_ray = benchmark.run("overtake-v0", spec, workers=2, executor="ray", **kw)
+        built_in = benchmark.run("overtake-v0", "builtin:truth", workers=2, executor="ray", **kw)
+    finally:
+        ray.shutdown()
+    _same(local, on_ray)
+    assert on_ray["timing"]["executor"] == "ray"
+    _same(benchmark.run("overtake-v0", "builtin:truth", **kw), built_in)
+
+
+def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "griprace", "benchmark", "run", "--driver", "builtin:gripmap"]
+    cmd += ["--situations", ",".join(TWO), "--seeds", "8", "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    t0 = time.monotonic()
+    # Non-terminal progress: a line per tenth of the episodes; wait for the first one.
+    for line in proc.stderr:
+        if "episodes" in line or time.monotonic() - t0 > 120:
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    res = benchmark.load_results(out)
+    assert not res["complete"]
+    assert 1 <= len(res["episodes"]) < 16
+    # The pool's workers are gone with it.
+    time.sleep(0.5)
+    left = subprocess.run(["pgrep", "-f", "spawn_main"], capture_output=True)
+    assert left.stdout == b"", left.stdout
