@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import griprace
-from griprace import ScenarioCore, cli, dataset, learning
+from griprace import ConfigError, ScenarioCore, cli, dataset, learning
 from griprace.plots import plot_learning
 
 
@@ -236,6 +236,20 @@ def test_collect_seeds_change_the_road(two_seeds):
     s0, s1 = data["seed"] == 0, data["seed"] == 1
     assert s0.any() and s1.any() and (s0 | s1).all()
     assert not np.array_equal(data["theta_true"][s0][:500], data["theta_true"][s1][:500])
+
+
+def test_collect_on_a_process_pool_gives_the_same_data(two_seeds):
+    data, meta = two_seeds
+    meta2: dict = {}
+    pooled = dataset.collect(
+        "grip-learning", runs=["learned"], seeds=(0, 1), meta=meta2, workers=2,
+        executor="local", laps=1,
+    )  # fmt: skip
+    assert meta2 == meta
+    for k in data:
+        assert np.array_equal(pooled[k], data[k]), k
+    with pytest.raises(ConfigError, match="needs the scenario as a name or a path"):
+        dataset.collect(ScenarioCore.load("grip-learning"), executor="local")
 
 
 def test_dataset_round_trip(two_seeds, tmp_path: Path):

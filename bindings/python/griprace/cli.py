@@ -660,7 +660,16 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     with _Progress(label) as bar:
         bar.run(f"datasets of {len(args.runs or core.runs)} run(s) x {len(args.seeds)} seed(s)")
         data = collect(
-            core, runs=args.runs, seeds=args.seeds, workers=args.workers, meta=meta, **overrides
+            core if args.executor == "thread" else args.scenario,
+            runs=args.runs,
+            variant=args.variant,
+            seeds=args.seeds,
+            data_dir=args.data,
+            workers=args.workers,
+            executor=args.executor,
+            address=args.address,
+            meta=meta,
+            **overrides,
         )
     path = save(args.out, data, meta)
     print(
@@ -1040,6 +1049,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="sessions in parallel (default 1; same data)",
     )
+    ds.add_argument(
+        "--executor",
+        choices=["thread", "local", "ray"],
+        default="thread",
+        help="threads in this process (default), local processes, or Ray tasks "
+        "(pip install 'griprace[ray]'); the same data",
+    )
+    ds.add_argument("--address", default=None, help="with --executor ray: the cluster's address")
     ds.add_argument("--out", required=True, help=".npz file to write")
     ds.add_argument(
         "--data", default=None, help="data directory (default $GRIPRACE_DATA or ../shared/data)"

@@ -55,6 +55,8 @@ import numpy as np
 
 from ._core import FEATURE_SCHEMA_VERSION, ScenarioCore, feature_columns, interrupt
 from ._io import atomic_open
+from .exceptions import ConfigError
+from .executor import map_tasks
 
 __all__ = [
     "COLUMNS",
@@ -145,6 +147,8 @@ def collect(
     data_dir: str | os.PathLike[str] | None = None,
     *,
     workers: int = 1,
+    executor: str = "thread",
+    address: str | None = None,
     meta: dict[str, Any] | None = None,
     **learning: Any,
 ) -> dict[str, np.ndarray]:
@@ -152,10 +156,12 @@ def collect(
     dataset seed and stacks the measured car's per-step features (seed-major, then runs in the
     given order). ``learning`` overrides ``[learning]`` options (e.g. ``laps=2``); ``workers``
     sessions run in parallel threads (the GIL is released while they run; the result does not
-    depend on it). If ``meta`` is a dict it receives the dataset's metadata (``scenario``,
-    ``variant``, ``runs``, ``seeds``, ``truth_seeds``, ``grids`` (per run), ``learning``,
-    ``rows``), to pass to
-    :func:`save`. Raises ValueError for a scenario without ``[learning]`` or an unknown run."""
+    depend on it). ``executor``: ``"thread"`` (those threads), ``"local"`` (``workers``
+    processes) or ``"ray"`` (Ray tasks, ``address`` a cluster's; see :mod:`griprace.executor`)
+    — the last two need the scenario as a name or a path. If ``meta`` is a dict it receives
+    the dataset's metadata (``scenario``, ``variant``, ``runs``, ``seeds``, ``truth_seeds``,
+    ``grids`` (per run), ``learning``, ``rows``), to pass to :func:`save`. Raises ValueError
+    for a scenario without ``[learning]`` or an unknown run."""
     base = scenario_core(scenario, variant, data_dir)
     if base.learning is None:
         raise ValueError(f"scenario {base.name!r} has no [learning] section: nothing to collect")
@@ -180,8 +186,33 @@ def collect(
         return cores[s].learn(n, record_features=True)
 
     outs: list[dict[str, Any]] = []
+    if executor != "thread":
+        if not isinstance(scenario, (str, os.PathLike)):
+            raise ConfigError(
+                f"collect(executor={executor!r}) needs the scenario as a name or a path"
+            )
+        ref = os.fspath(scenario)
+        ref = os.path.abspath(ref) if ref.endswith(".toml") else ref
+        d = None if data_dir is None else os.path.abspath(os.fspath(data_dir))
+        tasks = [(ref, variant, d, cores[s].config_json, n) for s, _, n in jobs]
+        got: list[dict[str, Any] | None] = [None] * len(tasks)
+
+        def keep(k: int, r: dict[str, Any]) -> None:
+            got[k] = r
+
+        try:
+            map_tasks(_learn_task, tasks, keep, workers=workers, executor=executor, address=address)
+        except KeyboardInterrupt as e:
+            done = sum(r is not None for r in got)
+            raise KeyboardInterrupt(
+                f"{e or 'interrupted'} ({done} of {len(jobs)} sessions had finished; "
+                "nothing is returned)"
+            ) from None
+        outs = [r for r in got if r is not None]
     try:
-        if workers > 1:
+        if executor != "thread":
+            pass
+        elif workers > 1:
             pool = ThreadPoolExecutor(max_workers=int(workers))
             try:
                 futures = [pool.submit(one, j) for j in jobs]
@@ -229,6 +260,14 @@ def collect(
             }
         )
     return data
+
+
+def _learn_task(task: tuple[str, str | None, str | None, str, str]) -> dict[str, Any]:
+    """One learning session in a worker process: its features and grid (picklable)."""
+    ref, variant, data, config, run = task
+    core = ScenarioCore.load(ref, None if data is None else Path(data), variant)
+    out = core.with_config(config).learn(run, record_features=True)
+    return {"features": out["features"], "grid": out["grid"]}
 
 
 def _schema(meta: Mapping[str, Any]) -> dict[str, Any]:
