@@ -46,7 +46,10 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
     let built_in: Vec<String> = s
         .situations
         .iter()
-        .filter(|x| !s.base_scenario(x).is_ok_and(|b| b.track.starts_with("data:")))
+        .filter(|x| {
+            !s.base_scenario(x)
+                .is_ok_and(|b| b.track.starts_with("data:"))
+        })
         .map(|x| x.name.clone())
         .collect();
     let mut records: Vec<EpisodeResult> = Vec::new();
@@ -58,8 +61,16 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
             v_ref: 55.0,
         }));
         let r = prep
-            .run(&s.id(), "rust-lane-keeper", Some(driver), Some(&solo), false)
-            .unwrap_or_else(|e| EpisodeResult::failed(&s.id(), &ep, "rust-lane-keeper", e.to_string()));
+            .run(
+                &s.id(),
+                "rust-lane-keeper",
+                Some(driver),
+                Some(&solo),
+                false,
+            )
+            .unwrap_or_else(|e| {
+                EpisodeResult::failed(&s.id(), &ep, "rust-lane-keeper", e.to_string())
+            });
         println!("{}", serde_json::to_string(&r)?);
         records.push(r);
     }

@@ -384,7 +384,8 @@ impl Scenario {
     /// Parses TOML text; `origin` names the file in errors (line and field come from the
     /// parser), then [`Scenario::validate`] (every variant too).
     pub fn from_toml(text: &str, origin: &str) -> Result<Scenario> {
-        let sc: Scenario = toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
+        let sc: Scenario =
+            toml::from_str(text).map_err(|e| toml_error("scenario", text, origin, &e))?;
         sc.validate()
             .map_err(|e| e.context(format!("scenario {origin}")))?;
         for v in sc.variants.keys() {
@@ -663,8 +664,9 @@ impl Scenario {
     }
 }
 
-/// A TOML error as a parse error at its line of `text` (`origin` names the file).
-pub(crate) fn toml_error(text: &str, origin: &str, e: &toml::de::Error) -> Error {
+/// A TOML error as a parse error at its line of `text` (`origin` names the file, `what` its
+/// kind: "scenario", "suite").
+pub(crate) fn toml_error(what: &str, text: &str, origin: &str, e: &toml::de::Error) -> Error {
     let start = e.span().map(|r| r.start.min(text.len()));
     let line = start.map_or(0, |s| text[..s].matches('\n').count() + 1);
     // The offending line itself names the key (serde's message does not always).
@@ -673,7 +675,7 @@ pub(crate) fn toml_error(text: &str, origin: &str, e: &toml::de::Error) -> Error
         .map(|l| format!(" (at `{}`)", l.trim()))
         .unwrap_or_default();
     Error::parse(
-        format!("scenario {origin}"),
+        format!("{what} {origin}"),
         line,
         format!("{}{src}", e.message()),
     )

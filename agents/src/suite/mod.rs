@@ -309,8 +309,8 @@ impl Suite {
     /// Parses a suite file's text; `origin` names it in errors (line and key), `base` is where
     /// its relative scenario paths point. Checks the structure ([`Suite::validate`]).
     pub fn from_toml(text: &str, origin: &str, base: Option<PathBuf>) -> Result<Suite> {
-        let mut s: Suite = toml::from_str(text)
-            .map_err(|e| toml_error(text, origin, &e).context(format!("suite {origin}")))?;
+        let mut s: Suite =
+            toml::from_str(text).map_err(|e| toml_error("suite", text, origin, &e))?;
         s.base = base;
         s.validate()
             .map_err(|e| e.into_config().context(format!("suite {origin}")))?;

@@ -156,7 +156,7 @@ fn bad_suites_are_refused_naming_what_is_wrong() {
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("x.toml") && e.contains("line 4"), "{e}");
+    assert!(e.contains("suite x.toml:4") && e.contains("situ"), "{e}");
     // A situation whose scenario is not a race.
     let yas = suite_text("").replace("lvms-outside-pass", "yas-lap");
     let e = Suite::from_toml(&yas, "t.toml", None)
@@ -207,7 +207,7 @@ fn a_planner_episode_measures_its_pass_and_is_deterministic() {
         solo.distance.last().unwrap() > &600.0,
         "the solo ego covers its 10 s"
     );
-    for name in ["truth", "global"] {
+    for name in ["gripmap", "global"] {
         let spec = PlannerSpec::baseline(name).unwrap();
         let a = s.run_planner_episode(&ep, None, &spec, Some(&solo), false);
         let b = s.run_planner_episode(&ep, None, &spec, None, false);
@@ -224,8 +224,10 @@ fn a_planner_episode_measures_its_pass_and_is_deterministic() {
             assert!(a.spun && a.score == 0.0 && a.time_lost_s.is_none());
             assert!(a.peak_planned_true_utilisation > 1.0);
         } else {
+            // On its estimate (2 % conservative, 3 % noise) it stays on its feet, its plans
+            // near the true limits.
             assert!(!a.spun);
-            assert!(a.peak_planned_true_utilisation <= 1.0);
+            assert!(a.peak_planned_true_utilisation < 1.1);
             let p = a.progress.unwrap();
             assert!(p > 0.8 && p < 1.05, "progress {p}");
             assert!(a.score > 50.0, "score {}", a.score);
