@@ -3,6 +3,7 @@
 the ego's ``planner.w_grip`` set to each value in both runs, everything else as shipped.
 
     python scripts/sweep_w_grip.py [--out docs/img/w_grip_sweep.png] [--no-tum]
+        [--workers N] [--executor local|ray]
 
 Prints one row per weight and track (the peak utilisation the chosen plans demand of the true
 grip, spin, corner-entry speed of each run) and draws them (matplotlib, the ``human`` extra).
@@ -15,6 +16,7 @@ import argparse
 import re
 from pathlib import Path
 
+from griprace.executor import map_tasks
 from griprace.scenario import Scenario, default_data_dir
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,30 +33,40 @@ def with_weight(text: str, w: float) -> str:
     return out
 
 
+def one(task: tuple[str | None, float]) -> dict[str, dict]:
+    """Both runs of one (variant, weight), their metrics without the logs (a worker's task)."""
+    v, w = task
+    sc = Scenario.from_toml(with_weight(SCENARIO.read_text(), w), str(SCENARIO), SCENARIO.parent,
+                            None, v)  # fmt: skip
+    return {r["belief"]: {k: x for k, x in r.items() if k != "cars"} for r in sc.run()["runs"]}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(REPO / "docs" / "img" / "w_grip_sweep.png"))
     ap.add_argument("--no-tum", action="store_true", help="only the built-in oval")
+    ap.add_argument("--workers", type=int, default=1, help="scenario runs in parallel")
+    ap.add_argument("--executor", default="local", choices=["local", "ray"])
     args = ap.parse_args()
-    text = SCENARIO.read_text()
     variants: list[str | None] = [None]
     if not args.no_tum and default_data_dir() is not None:
         variants.append("tum")
     rows: dict[str | None, list[tuple[float, dict[str, dict]]]] = {v: [] for v in variants}
     head = "uniform: planned-true spun entry | gripmap: planned-true spun entry"
     print(f"{'track':6} {'w_grip':>8} | {head}")
-    for v in variants:
-        for w in WEIGHTS:
-            sc = Scenario.from_toml(with_weight(text, w), str(SCENARIO), SCENARIO.parent, None, v)
-            runs = {r["belief"]: r for r in sc.run()["runs"]}
-            rows[v].append((w, runs))
-            u, g = runs["uniform"], runs["gripmap"]
-            print(
-                f"{v or 'oval':6} {w:8g} | {u['peak_planned_true_utilisation']:8.3f} "
-                f"{u['spun']!s:5} {u['entry_speed_mps']:6.2f} | "
-                f"{g['peak_planned_true_utilisation']:8.3f} {g['spun']!s:5} "
-                f"{g['entry_speed_mps']:6.2f}"
-            )
+    tasks = [(v, w) for v in variants for w in WEIGHTS]
+    got: dict[int, dict[str, dict]] = {}
+    map_tasks(one, tasks, got.__setitem__, workers=args.workers, executor=args.executor)
+    for k, (v, w) in enumerate(tasks):
+        runs = got[k]
+        rows[v].append((w, runs))
+        u, g = runs["uniform"], runs["gripmap"]
+        print(
+            f"{v or 'oval':6} {w:8g} | {u['peak_planned_true_utilisation']:8.3f} "
+            f"{u['spun']!s:5} {u['entry_speed_mps']:6.2f} | "
+            f"{g['peak_planned_true_utilisation']:8.3f} {g['spun']!s:5} "
+            f"{g['entry_speed_mps']:6.2f}"
+        )
     import matplotlib
 
     matplotlib.use("Agg")

@@ -80,6 +80,11 @@ pub struct Suite {
     /// Episodes per situation unless a situation or the caller says otherwise (8).
     #[serde(default = "eight")]
     pub seeds: usize,
+    /// The fingerprint of its episodes' scenarios ([`Suite::compute_fingerprint`]): a test
+    /// checks the shipped suites against it, so that a changed situation (or a changed scenario
+    /// or default it uses) cannot go without a new version.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
     /// The situations, in order.
     #[serde(rename = "situation")]
     pub situations: Vec<Situation>,
@@ -292,13 +297,21 @@ impl Episode {
     }
 }
 
-/// FNV-1a of `text`, then splitmix64 with `index`: a seed that depends only on them.
-fn episode_seed(text: &str, index: usize) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+/// FNV-1a 64 of `text`, continuing from `h`.
+fn fnv1a(mut h: u64, text: &str) -> u64 {
     for b in text.bytes() {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
+    h
+}
+
+/// FNV-1a's offset basis.
+const FNV_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a of `text`, then splitmix64 with `index`: a seed that depends only on them.
+fn episode_seed(text: &str, index: usize) -> u64 {
+    let h = fnv1a(FNV_BASIS, text);
     let mut z = h ^ (index as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
@@ -554,6 +567,24 @@ impl Suite {
         sc.validate()
             .map_err(|e| e.context(format!("{what}, episode {}", ep.index)))?;
         Ok((sc, drawn))
+    }
+
+    /// The fingerprint of the suite: FNV-1a over the JSON of the first two episodes' scenarios
+    /// of every situation (defaults filled in: a changed planner default changes it too) and
+    /// the situations' definitions, as 16 hex digits.
+    pub fn compute_fingerprint(&self) -> Result<String> {
+        let mut h = fnv1a(FNV_BASIS, &self.id());
+        for s in &self.situations {
+            let def = serde_json::to_string(s).map_err(|e| Error::invalid(e.to_string()))?;
+            h = fnv1a(h, &def);
+            for index in 0..2 {
+                let ep = self.episode(&s.name, index)?;
+                let (sc, _) = self.episode_scenario(&ep, &s.belief, &toml::Table::new())?;
+                let text = serde_json::to_string(&sc).map_err(|e| Error::invalid(e.to_string()))?;
+                h = fnv1a(h, &text);
+            }
+        }
+        Ok(format!("{h:016x}"))
     }
 
     /// Builds every situation's first episode's scenario (no track is loaded): a bad

@@ -42,6 +42,23 @@ fn the_shipped_suite_builds_every_situation_and_its_episodes_are_fixed() {
 }
 
 #[test]
+fn the_shipped_suite_matches_its_fingerprint() {
+    let s = overtake();
+    let now = s.compute_fingerprint().unwrap();
+    assert_eq!(
+        s.fingerprint.as_deref(),
+        Some(now.as_str()),
+        "a situation of {} (or a scenario or default it uses) changed: bump the suite's version \
+         in tracks/suites/overtake-v0.toml (a new id) and set fingerprint = \"{now}\"",
+        s.id()
+    );
+    // Any change shows: another variation range.
+    let mut t = s.clone();
+    t.situations[0].vary[0].uniform = Some((60.0, 61.0));
+    assert_ne!(t.compute_fingerprint().unwrap(), now);
+}
+
+#[test]
 fn an_episode_draws_its_variations_from_its_seed_within_their_ranges() {
     let s = overtake();
     let sit = s.situation("oval-dusty-outside").unwrap().clone();

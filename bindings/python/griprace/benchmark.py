@@ -78,6 +78,7 @@ __all__ = [
     "load_results",
     "run",
     "write",
+    "write_leaderboard",
 ]
 
 #: The version of the results' layout (bumped when a key changes).
@@ -476,8 +477,6 @@ def leaderboard(
     """Runs the baselines (:data:`LEADERBOARD`) on ``suite`` and writes the leaderboard into
     ``out``: ``SUITE.md`` (the table), ``SUITE-score.png`` and each baseline's results
     (``SUITE-NAME.json``). Returns the table's Markdown."""
-    from . import __version__, plots
-
     d = check_output_dir(out, "leaderboard output")
     d.mkdir(parents=True, exist_ok=True)
     all_results = []
@@ -496,6 +495,23 @@ def leaderboard(
         all_results.append(r)
         with atomic_open(d / f"{r['suite']}-{name}.json", "w") as f:
             json.dump(r, f, indent=1)
+    return write_leaderboard(
+        all_results,
+        d,
+        f"griprace benchmark leaderboard {suite}"
+        f"{f' --seeds {seeds}' if seeds else ''} --workers {workers} --out {out}",
+    )
+
+
+def write_leaderboard(
+    all_results: Sequence[Mapping[str, Any]], out: str | os.PathLike[str], command: str
+) -> str:
+    """Writes the leaderboard of ``all_results`` (one per driver, the same suite) into ``out``:
+    ``SUITE.md`` and ``SUITE-score.png``; ``command`` is what regenerates it. Returns the
+    Markdown."""
+    from . import __version__, plots
+
+    d = Path(out)
     sid = all_results[0]["suite"]
     sits = all_results[0]["situations"]
     rows = sorted(all_results, key=lambda r: -r["aggregate"]["score"]["mean"])
@@ -503,15 +519,16 @@ def leaderboard(
         f"# Leaderboard: {sid}",
         "",
         f"griprace {__version__}; {all_results[0]['aggregate']['episodes']} episodes per driver "
-        f"({len(sits)} situations); regenerate with `griprace benchmark leaderboard {suite}"
-        f"{f' --seeds {seeds}' if seeds else ''} --out {out}`.",
+        f"({len(sits)} situations); regenerate with `{command}`.",
+        "",
         "Score: 0 for a spin or a contact, else 100 × progress against the solo reference − "
-        "20 per second of grip overuse or off track (docs/benchmark.md); 95 % bootstrap "
-        "intervals.",
+        "20 per second of grip overuse or off track ([docs/benchmark.md](../benchmark.md)); "
+        "95 % bootstrap intervals. Planned u: the median over episodes of the peak utilisation "
+        "the chosen plans demanded on the ground truth.",
         "",
         "| driver | score [95 % CI] | "
         + " | ".join(sits)
-        + " | passes | spins | contacts | peak planned u |",
+        + " | passes | spins | contacts | planned u |",
         "|---|---|" + "---|" * len(sits) + "---|---|---|---|",
     ]
     for r in rows:
@@ -519,12 +536,13 @@ def leaderboard(
         sc = a["score"]
         per = {s["situation"]: s for s in a["situations"]}
         eps = r["episodes"]
+        peaks = sorted(e["peak_planned_true_utilisation"] for e in eps)
         md.append(
             f"| `{r['driver']}` | **{sc['mean']:.1f}** [{sc['lo']:.1f}, {sc['hi']:.1f}] | "
             + " | ".join(f"{per[s]['score']['mean']:.1f}" if s in per else "-" for s in sits)
             + f" | {sum(e['pass_completed'] for e in eps)}/{len(eps)}"
             f" | {sum(e['spun'] for e in eps)} | {sum(e['contacts'] > 0 for e in eps)}"
-            f" | {max(e['peak_planned_true_utilisation'] for e in eps):.2f} |"
+            f" | {peaks[len(peaks) // 2]:.2f} |"
         )
     text = "\n".join(md) + "\n"
     with atomic_open(d / f"{sid}.md", "w") as f:
