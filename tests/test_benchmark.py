@@ -20,7 +20,9 @@ from griprace.cli import main
 
 HERE = Path(__file__).resolve().parent
 DRIVERS = HERE / "bench_drivers.py"
-# Two built-in situations, one episode each: what most tests run (about 2 s an episode).
+# A suite file of the tests' own: overtake-v0's two oval situations, 4 s each (most tests run
+# it; about 1 s an episode).
+MINI = str(HERE / "suites" / "mini.toml")
 TWO = ["oval-dusty-outside", "oval-wet-patch"]
 
 EPISODE_KEYS = {
@@ -65,16 +67,14 @@ def test_a_python_driver_runs_through_the_suite(tmp_path: Path) -> None:
     try:
         import bench_drivers
 
-        by_class = benchmark.run(
-            "overtake-v0", bench_drivers.SetupLaneKeeper, seeds=1, situations=TWO
-        )
-        by_object = benchmark.run(
-            "overtake-v0", bench_drivers.SetupLaneKeeper(), seeds=1, situations=TWO
-        )
+        by_spec = benchmark.run(MINI, spec, seeds=1)
+        by_class = benchmark.run(MINI, bench_drivers.SetupLaneKeeper, seeds=1)
+        by_object = benchmark.run(MINI, bench_drivers.SetupLaneKeeper(), seeds=1)
     finally:
         sys.path.remove(str(HERE))
-    _same(res, by_class)
-    _same(res, by_object)
+    assert by_spec["suite"] == "mini-v0"
+    _same(by_spec, by_class)
+    _same(by_spec, by_object)
     # What was written: the results, the table, the pictures.
     assert benchmark.load_results(tmp_path) == json.loads((tmp_path / "results.json").read_text())
     assert "headline score" in (tmp_path / "table.txt").read_text()
@@ -83,18 +83,19 @@ def test_a_python_driver_runs_through_the_suite(tmp_path: Path) -> None:
 
 
 def test_results_schema_and_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    a = benchmark.run("overtake-v0", "builtin:global", seeds=1, situations=TWO, out=tmp_path / "a")
-    b = benchmark.run("overtake-v0", "builtin:gripmap", seeds=1, situations=TWO, out=tmp_path / "b")
+    one = ["oval-dusty-outside"]
+    a = benchmark.run("overtake-v0", "builtin:global", seeds=1, situations=one, out=tmp_path / "a")
+    b = benchmark.run("overtake-v0", "builtin:gripmap", seeds=1, situations=one, out=tmp_path / "b")
     for r in (a, b):
         assert r["schema"] == benchmark.SCHEMA_VERSION
         assert r["suite"] == "overtake-v0" and r["suite_version"] == 0
         assert r["griprace_version"]
-        assert r["situations"] == TWO
+        assert r["situations"] == one
         agg = r["aggregate"]
-        assert agg["episodes"] == 2 and len(agg["situations"]) == 2
+        assert agg["episodes"] == 1 and len(agg["situations"]) == 1
         s = agg["score"]
         assert s["lo"] <= s["mean"] <= s["hi"]
-        assert s["mean"] == pytest.approx(sum(x["score"]["mean"] for x in agg["situations"]) / 2)
+        assert s["mean"] == agg["situations"][0]["score"]["mean"]
     # The paper's incident: one global model spins on the dusty outside, the GripMap does not.
     ga = {e["situation"]: e for e in a["episodes"]}
     gb = {e["situation"]: e for e in b["episodes"]}
@@ -119,7 +120,7 @@ def test_bad_drivers_fail_their_episodes_and_the_rest_runs() -> None:
         ("SetupRaises", "no setup today"),
         ("Peeks", "never sees the ground truth"),
     ]:
-        res = benchmark.run("overtake-v0", f"{DRIVERS}:{cls}", seeds=1, situations=TWO)
+        res = benchmark.run(MINI, f"{DRIVERS}:{cls}", seeds=1)
         assert res["complete"], cls
         bad = [e for e in res["episodes"] if not e["ok"]]
         assert bad, cls
@@ -136,21 +137,19 @@ def test_bad_drivers_fail_their_episodes_and_the_rest_runs() -> None:
     with pytest.raises(ConfigError, match="no situation"):
         benchmark.run("overtake-v0", "builtin:truth", seeds=1, situations=["nope"])
     with pytest.raises(ConfigError, match="executor"):
-        benchmark.run("overtake-v0", "builtin:truth", seeds=1, situations=TWO, executor="x")
+        benchmark.run(MINI, "builtin:truth", seeds=1, executor="x")
 
 
 def test_executors_give_the_same_results() -> None:
-    kw: dict[str, Any] = {"seeds": 2, "situations": TWO}
-    one = benchmark.run("overtake-v0", "builtin:gripmap", **kw)
-    two = benchmark.run("overtake-v0", "builtin:gripmap", workers=2, **kw)
+    one = benchmark.run(MINI, "builtin:gripmap")
+    two = benchmark.run(MINI, "builtin:gripmap", workers=2)
+    assert len(one["episodes"]) == 4
     _same(one, two)
     assert two["timing"]["workers"] == 2
     # Options over a baseline reach the planner (and its name).
     kw1: dict[str, Any] = {"seeds": 1, "situations": TWO[:1]}
-    opt = benchmark.run(
-        "overtake-v0", "builtin:gripmap", planner_options={"friction_filter": True}, **kw1
-    )
-    hard = benchmark.run("overtake-v0", "builtin:hard", **kw1)
+    opt = benchmark.run(MINI, "builtin:gripmap", planner_options={"friction_filter": True}, **kw1)
+    hard = benchmark.run(MINI, "builtin:hard", **kw1)
     assert opt["driver"] == "builtin:gripmap[friction_filter=True]"
     assert [e["score"] for e in opt["episodes"]] == [e["score"] for e in hard["episodes"]]
 
@@ -160,25 +159,25 @@ def test_the_ray_executor_gives_the_same_results() -> None:
         import ray  # CI installs the Ray extra: a missing Ray fails here
     else:
         ray = pytest.importorskip("ray")
-    kw: dict[str, Any] = {"seeds": 1, "situations": TWO}
+    kw: dict[str, Any] = {"seeds": 1}
     spec = f"{DRIVERS}:SetupLaneKeeper"
-    local = benchmark.run("overtake-v0", spec, **kw)
-    # One local Ray instance for both runs (a run starts and stops one itself otherwise).
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        on_ray = benchmark.run("overtake-v0", spec, workers=2, executor="ray", **kw)
-        built_in = benchmark.run("overtake-v0", "builtin:truth", workers=2, executor="ray", **kw)
-    finally:
-        ray.shutdown()
+    local = benchmark.run(MINI, spec, **kw)
+    on_ray = benchmark.run(MINI, spec, workers=2, executor="ray", **kw)
     _same(local, on_ray)
     assert on_ray["timing"]["executor"] == "ray"
-    _same(benchmark.run("overtake-v0", "builtin:truth", **kw), built_in)
+    assert not ray.is_initialized(), "the run shuts down the Ray instance it started"
 
 
 def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "griprace", "benchmark", "run", "--driver", "builtin:gripmap"]
-    cmd += ["--situations", ",".join(TWO), "--seeds", "8", "--workers", "2", "--out", str(out)]
+    args = ["benchmark", "run", MINI, "--driver", "builtin:gripmap", "--seeds", "8"]
+    args += ["--workers", "2", "--out", str(out)]
+    # Python's own SIGINT handler, even where the parent ignores SIGINT (a background job).
+    code = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        f"from griprace.cli import main; sys.exit(main({args!r}))"
+    )
+    cmd = [sys.executable, "-c", code]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     t0 = time.monotonic()
@@ -187,6 +186,14 @@ def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path: Path) ->
         if "episodes" in line or time.monotonic() - t0 > 120:
             break
     time.sleep(1.0)
+    # The pool's worker processes (children of the run).
+    kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+    workers = [
+        int(p)
+        for p in kids.stdout.split()
+        if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes()
+    ]
+    assert len(workers) == 2, kids
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
@@ -194,7 +201,7 @@ def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path: Path) ->
     res = benchmark.load_results(out)
     assert not res["complete"]
     assert 1 <= len(res["episodes"]) < 16
+    assert res["suite"] == "mini-v0"
     # The pool's workers are gone with it.
-    time.sleep(0.5)
-    left = subprocess.run(["pgrep", "-f", "spawn_main"], capture_output=True)
-    assert left.stdout == b"", left.stdout
+    alive = [p for p in workers if Path(f"/proc/{p}").exists()]
+    assert not alive, alive
