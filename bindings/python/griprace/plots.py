@@ -674,8 +674,9 @@ def plot_benchmark_trace(
         ax.plot(
             s,
             n,
-            lw=2.0 if k == 0 else 1.0,
+            lw=2.0 if k == 0 else 1.2,
             color=None if k == 0 else _OTHER_CAR_COLOUR,
+            ls="-" if k == 0 else ("--", ":", "-.")[(k - 1) % 3],
             label=tr["name"],
         )
     ax.set_xlabel("s [m]")
