@@ -152,6 +152,14 @@ def test_executors_give_the_same_results() -> None:
     hard = benchmark.run(MINI, "builtin:hard", **kw1)
     assert opt["driver"] == "builtin:gripmap[friction_filter=True]"
     assert [e["score"] for e in opt["episodes"]] == [e["score"] for e in hard["episodes"]]
+    # A Planner of one's own: a uniform θ = 0.8 belief is the cautious baseline.
+    mine = benchmark.run(MINI, benchmark.Planner(belief=0.8), **kw1)
+    cautious = benchmark.run(MINI, "builtin:cautious", **kw1)
+    assert mine["driver"] == "planner[theta=0.8]"
+    strip = [{k: v for k, v in e.items() if k != "driver"} for e in mine["episodes"]]
+    assert strip == [{k: v for k, v in e.items() if k != "driver"} for e in cautious["episodes"]]
+    with pytest.raises(ConfigError, match="Planner belief"):
+        benchmark.Planner(belief="magic")
 
 
 def test_the_ray_executor_gives_the_same_results() -> None:
