@@ -29,18 +29,21 @@ test: install-dev
 	@cargo test --workspace > $(VENV)/logs/cargo-test.log 2>&1 & rust=$$!; \
 	$(PY) -m mypy.stubtest griprace._core --mypy-config-file bindings/python/stubtest.ini \
 		--allowlist bindings/python/stubtest-allowlist.txt; st=$$?; \
+	$(PY) -m pytest -q --durations=5 --basetemp=$(VENV)/pytest-t $(PYTEST_T); pt=$$?; \
 	$(PY) -m pytest -q --durations=10 -p no:cacheprovider --basetemp=$(VENV)/pytest-a \
 		$(PYTEST_A) > $(VENV)/logs/pytest-a.log 2>&1 & pya=$$!; \
-	$(PY) -m pytest -q --durations=15 --basetemp=$(VENV)/pytest-b tests \
-		$(addprefix --ignore=,$(PYTEST_A)); py=$$?; \
+	$(PY) -m pytest -q --durations=15 -p no:cacheprovider --basetemp=$(VENV)/pytest-b tests \
+		$(addprefix --ignore=,$(PYTEST_A) $(PYTEST_T)); py=$$?; \
 	wait $$pya; pa=$$?; echo "== pytest $(PYTEST_A) (exit $$pa)"; cat $(VENV)/logs/pytest-a.log; \
 	wait $$rust; rc=$$?; echo "== cargo test --workspace (exit $$rc)"; \
 	cat $(VENV)/logs/cargo-test.log; \
-	[ $$st -eq 0 ] && [ $$py -eq 0 ] && [ $$pa -eq 0 ] && [ $$rc -eq 0 ]
+	[ $$st -eq 0 ] && [ $$pt -eq 0 ] && [ $$py -eq 0 ] && [ $$pa -eq 0 ] && [ $$rc -eq 0 ]
 
-## The Python tests run as two pytest processes side by side (whole files each: their
-## module fixtures stay in one process): these files, and the rest. Once `cargo test` is done
-## the second core would otherwise idle while one pytest process runs alone.
+## The Python tests: first the timing-sensitive ones (interrupt latency: beside `cargo test`
+## only, as before), then two pytest processes side by side (whole files each: their module
+## fixtures stay in one process): these files, and the rest. Once `cargo test` is done the
+## second core would otherwise idle while one pytest process runs alone.
+PYTEST_T := tests/test_hardening.py
 PYTEST_A := tests/test_benchmark.py tests/test_raceline.py
 
 ## The editable install with the test extras (what `make test` runs on). A no-op while the stamp

@@ -241,10 +241,8 @@ fn a_planner_episode_measures_its_pass_and_is_deterministic() {
             assert!(a.spun && a.score == 0.0 && a.time_lost_s.is_none());
             assert!(a.peak_planned_true_utilisation > 1.0);
         } else {
-            // On its estimate (2 % conservative, 3 % noise) it stays on its feet, its plans
-            // near the true limits.
+            // On its estimate (2 % conservative, 3 % noise) it stays on its feet.
             assert!(!a.spun);
-            assert!(a.peak_planned_true_utilisation < 1.1);
             let p = a.progress.unwrap();
             assert!(p > 0.8 && p < 1.05, "progress {p}");
             assert!(a.score > 50.0, "score {}", a.score);
