@@ -104,12 +104,46 @@ def test_results_schema_and_compare(tmp_path: Path, capsys: pytest.CaptureFixtur
     c = benchmark.compare(tmp_path / "a", tmp_path / "b")
     assert c["a"] == "builtin:global" and c["b"] == "builtin:gripmap"
     assert c["diff"]["mean"] > 0
+    other = benchmark.run(MINI, "builtin:global", seeds=1, situations=one)
+    with pytest.raises(ConfigError, match="different suites"):
+        benchmark.compare(a, other)
     assert main(["benchmark", "compare", str(tmp_path / "a"), str(tmp_path / "b")]) == 0
     assert "builtin:gripmap − builtin:global" in capsys.readouterr().out
     (tmp_path / "bad.json").write_text('{"schema": 99}')
     with pytest.raises(ConfigError, match="not a results file"):
         benchmark.load_results(tmp_path / "bad.json")
     assert main(["benchmark", "compare", str(tmp_path / "a")]) == 2
+
+
+class _FakeModel:
+    """Stable-Baselines3's policy interface: ``predict(obs, deterministic) -> (action, state)``
+    (SB3 itself, with torch, is not in the test extra)."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
+        import numpy as np
+
+        assert deterministic and obs.dtype == np.float32
+        self.calls += 1
+        return np.array([0.0, 0.3], dtype=np.float32), None
+
+
+def test_a_trained_policy_drives_through_the_suite() -> None:
+    from griprace.drivers import PolicyDriver
+
+    model = _FakeModel()
+    res = benchmark.run(MINI, PolicyDriver(model), seeds=1, situations=TWO[:1])
+    (e,) = res["episodes"]
+    assert e["ok"], e["error"]
+    assert e["driver"] == "PolicyDriver" and model.calls > 10
+    # A plain callable obs -> action too, with the same (float32) actions: the same record.
+    import numpy as np
+
+    act = PolicyDriver(lambda obs: np.array([0.0, 0.3], dtype=np.float32))
+    same = benchmark.run(MINI, act, seeds=1, situations=TWO[:1])
+    assert same["episodes"] == res["episodes"]
 
 
 def test_bad_drivers_fail_their_episodes_and_the_rest_runs() -> None:

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
+use griprace_env_core::gripmap::spec::MapSpec;
 use griprace_env_core::race_loop::{Driver, Flow, Observer, StepView};
 use griprace_env_core::world::World;
 
@@ -89,10 +90,8 @@ impl PlannerSpec {
                         self.name
                     )));
                 }
-                let spec = format!("kind = \"uniform\"\ntheta = {theta:?}\n");
-                BeliefDef::Map(Box::new(toml::from_str(&spec).map_err(|e| {
-                    Error::invalid(format!("uniform belief: {}", e.message()))
-                })?))
+                // The cells of a `kind = "uniform"` table's defaults (2 m × 0.25 m).
+                BeliefDef::Map(Box::new(MapSpec::uniform(theta, 2.0, 0.25)))
             }
         })
     }
@@ -340,10 +339,6 @@ pub struct PreparedEpisode {
     pub prepared: Prepared,
     /// The values its variations drew.
     pub params: Vec<(String, toml::Value)>,
-    /// The ego's belief in it.
-    pub belief: BeliefDef,
-    /// The directories its paths point to.
-    pub paths: Paths,
 }
 
 impl Suite {
@@ -380,8 +375,6 @@ impl Suite {
             episode: ep.clone(),
             prepared,
             params,
-            belief,
-            paths,
         })
     }
 
@@ -473,14 +466,12 @@ impl PreparedEpisode {
             .filter(|&j| !r.spun && o.ahead_since[j].is_some())
             .collect();
         let pass_completed = !ahead.is_empty() && passed.len() == ahead.len();
-        let time_to_pass_s = pass_completed
-            .then(|| {
-                ahead
-                    .iter()
-                    .filter_map(|&j| o.ahead_since[j])
-                    .fold(0.0, f64::max)
-            })
-            .filter(|_| pass_completed);
+        let time_to_pass_s = pass_completed.then(|| {
+            ahead
+                .iter()
+                .filter_map(|&j| o.ahead_since[j])
+                .fold(0.0, f64::max)
+        });
         let (time_lost_s, progress) = match solo {
             Some(s) if !r.spun => (
                 Some(r.sim_time - s.time_at(distance_m)),

@@ -465,15 +465,9 @@ impl Suite {
     /// The scenario a situation starts from (shipped, or a file next to the suite; its
     /// variant applied).
     pub fn base_scenario(&self, s: &Situation) -> Result<Scenario> {
-        let sc = if s.scenario.ends_with(".toml") {
-            let p = Path::new(&s.scenario);
-            let p = match &self.base {
-                Some(b) if p.is_relative() => b.join(p),
-                _ => p.to_path_buf(),
-            };
-            Scenario::load(&p)?
-        } else {
-            scenario::builtin(&s.scenario)?
+        let sc = match self.scenario_file(s) {
+            Some(p) => Scenario::load(&p)?,
+            None => scenario::builtin(&s.scenario)?,
         };
         match &s.variant {
             Some(v) => sc.variant(v),
@@ -483,15 +477,21 @@ impl Suite {
 
     /// The directory relative track paths of situation `s`'s scenario point to.
     pub fn scenario_dir(&self, s: &Situation) -> Option<PathBuf> {
+        self.scenario_file(s)
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+    }
+
+    /// Situation `s`'s scenario file (relative paths: next to the suite file); none for a
+    /// shipped scenario's name.
+    fn scenario_file(&self, s: &Situation) -> Option<PathBuf> {
         if !s.scenario.ends_with(".toml") {
             return None;
         }
         let p = Path::new(&s.scenario);
-        let p = match &self.base {
+        Some(match &self.base {
             Some(b) if p.is_relative() => b.join(p),
             _ => p.to_path_buf(),
-        };
-        p.parent().map(Path::to_path_buf)
+        })
     }
 
     /// The scenario of episode `ep` with the ego believing `belief` and its planner options

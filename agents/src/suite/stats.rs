@@ -293,7 +293,8 @@ pub fn compare(
     if sa != sb {
         return Err(Error::invalid(format!(
             "the results are of different suites: {sa} and {sb}"
-        )));
+        ))
+        .into_config());
     }
     let bmap: BTreeMap<(&str, usize), &EpisodeResult> = b
         .iter()

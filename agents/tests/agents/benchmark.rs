@@ -113,6 +113,13 @@ fn an_episode_draws_its_variations_from_its_seed_within_their_ranges() {
         })
         .collect();
     assert!(kinds.iter().all(|k| k.contains("Uniform")));
+    let mut distinct = kinds.clone();
+    distinct.sort();
+    distinct.dedup();
+    assert!(
+        distinct.len() > 1,
+        "8 episodes draw more than one wet patch"
+    );
 }
 
 fn suite_text(situation: &str) -> String {

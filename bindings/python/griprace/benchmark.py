@@ -227,10 +227,11 @@ class _Bar:
         self.total, self.label, self.t0 = total, label, time.monotonic()
         self.tty = sys.stderr.isatty()
         self.last_tenth = -1
+        self.errors = 0
 
     def __call__(self, done: int, total: int, record: Mapping[str, Any]) -> None:
-        errors = getattr(self, "errors", 0) + (0 if record.get("ok") else 1)
-        self.errors = errors
+        self.errors += 0 if record.get("ok") else 1
+        errors = self.errors
         el = time.monotonic() - self.t0
         w = 30
         fill = int(w * done / max(total, 1))
@@ -439,8 +440,6 @@ def compare(
     :class:`griprace.ConfigError`."""
     ra = a if isinstance(a, Mapping) else load_results(a)
     rb = b if isinstance(b, Mapping) else load_results(b)
-    if ra["suite"] != rb["suite"]:
-        raise ConfigError(f"the results are of different suites: {ra['suite']} and {rb['suite']}")
     return dict(
         json.loads(suite_compare(json.dumps(ra["episodes"]), json.dumps(rb["episodes"]), resamples))
     )
