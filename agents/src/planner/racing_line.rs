@@ -49,12 +49,17 @@ pub struct RacingLine {
     length: f64,
     ds: f64,
     lap_time: f64,
-    /// Per node: n, χ, V, a_x, a_y, n′ = tan χ (1 − nΩ_z).
-    cols: [Vec<f64>; 6],
+    /// Per node: n, χ, V, a_x, a_y, n′ = tan χ (1 − nΩ_z), side by side (one look-up reads
+    /// two adjacent rows).
+    rows: Vec<[f64; 6]>,
     /// Sub-steps of the time law per node interval.
     sub: usize,
     /// Time at each sub-step `k·ds/sub`, `t[0] = 0`, increasing; `t(s + L) = t(s) + lap_time`.
     t: Vec<f64>,
+    /// For each bucket of width `lap_time / t_buckets.len()`, the last sub-step at or before
+    /// its start (where [`RacingLine::s_at_time`]'s search begins: O(1) instead of a binary
+    /// search).
+    t_buckets: Vec<u32>,
 }
 
 impl RacingLine {
@@ -103,16 +108,21 @@ impl RacingLine {
             length,
             ds,
             lap_time: 0.0,
-            cols: [
-                line.n.clone(),
-                line.chi.clone(),
-                line.v.clone(),
-                line.ax.clone(),
-                line.ay.clone(),
-                dn,
-            ],
+            rows: (0..nn)
+                .map(|k| {
+                    [
+                        line.n[k],
+                        line.chi[k],
+                        line.v[k],
+                        line.ax[k],
+                        line.ay[k],
+                        dn[k],
+                    ]
+                })
+                .collect(),
             sub,
             t: Vec::new(),
+            t_buckets: Vec::new(),
         };
         // Time law: the trapezoid of 1/ṡ on the sub-steps.
         let m = nn * sub;
@@ -133,6 +143,17 @@ impl RacingLine {
             t[k] = t[k - 1] + 0.5 * h * (inv[k - 1] + inv[k]);
         }
         rl.lap_time = t[m - 1] + 0.5 * h * (inv[m - 1] + inv[m]);
+        let width = rl.lap_time / m as f64;
+        let mut k = 0usize;
+        rl.t_buckets = (0..m)
+            .map(|b| {
+                let tb = b as f64 * width;
+                while k + 1 < m && t[k + 1] <= tb {
+                    k += 1;
+                }
+                k as u32
+            })
+            .collect();
         rl.t = t;
         Ok(rl)
     }
@@ -150,8 +171,14 @@ impl RacingLine {
     /// Node index and weight of arc length `s` (any real; wrapped).
     #[inline]
     fn locate(&self, s: f64) -> (usize, usize, f64) {
-        let nn = self.cols[0].len();
-        let x = s.rem_euclid(self.length) / self.ds;
+        let nn = self.rows.len();
+        // Within the lap already (the planner's wrapped s): the remainder is s (fmod is exact).
+        let s = if s >= 0.0 && s < self.length {
+            s
+        } else {
+            s.rem_euclid(self.length)
+        };
+        let x = s / self.ds;
         let i = (x.floor() as usize).min(nn - 1);
         (i, (i + 1) % nn, (x - i as f64).clamp(0.0, 1.0))
     }
@@ -166,16 +193,16 @@ impl RacingLine {
     #[inline]
     pub(crate) fn at_sample(&self, s: f64, tr: &TrackSample) -> RlPoint {
         let (i, j, w) = self.locate(s);
-        let c = &self.cols;
-        let f = |k: usize| c[k][i] + w * (c[k][j] - c[k][i]);
+        let (a, b) = (&self.rows[i], &self.rows[j]);
+        let f = |k: usize| a[k] + w * (b[k] - a[k]);
         let (chi, v, ax, ay) = (f(1), f(2), f(3), f(4));
         // n: the cubic Hermite through the nodes' n and n′ (a chord of the curved line would
         // lie centimetres off the n′ given below, a lateral error for the tracker).
         let (w2, w3) = (w * w, w * w * w);
-        let n = (2.0 * w3 - 3.0 * w2 + 1.0) * c[0][i]
-            + (w3 - 2.0 * w2 + w) * self.ds * c[5][i]
-            + (3.0 * w2 - 2.0 * w3) * c[0][j]
-            + (w3 - w2) * self.ds * c[5][j];
+        let n = (2.0 * w3 - 3.0 * w2 + 1.0) * a[0]
+            + (w3 - 2.0 * w2 + w) * self.ds * a[5]
+            + (3.0 * w2 - 2.0 * w3) * b[0]
+            + (w3 - w2) * self.ds * b[5];
         // The point-mass kinematics (as `EgoState::from_velocity_frame`).
         let (oz, doz) = (tr.omega_z, tr.domega_z);
         let q = 1.0 - n * oz;
@@ -224,7 +251,17 @@ impl RacingLine {
         let laps = (time / self.lap_time).floor();
         let r = time - laps * self.lap_time;
         let m = self.t.len();
-        let i = self.t.partition_point(|&x| x <= r).clamp(1, m) - 1;
+        // The last sub-step at or before r (0 if none): the bucket's, walked forward (and back,
+        // for rounding at a bucket's edge); the same index as a binary search.
+        let nb = self.t_buckets.len();
+        let b = ((r / self.lap_time * nb as f64) as usize).min(nb - 1);
+        let mut i = self.t_buckets[b] as usize;
+        while i + 1 < m && self.t[i + 1] <= r {
+            i += 1;
+        }
+        while i > 0 && self.t[i] > r {
+            i -= 1;
+        }
         let (t0, t1) = (
             self.t[i],
             if i + 1 < m {
@@ -275,4 +312,73 @@ fn resample(line: &Raceline, length: f64, nn: usize) -> Result<Raceline> {
         out.ay[k] = line.ay[a] + w * (line.ay[b] - line.ay[a]);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use griprace_env_core::track::builtin;
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::raceline::SolveStatus;
+
+    /// A line on the built-in ring with a speed that varies along the lap (so the time law's
+    /// steps are uneven) and the planner's view of it.
+    fn ring_line() -> RacingLine {
+        let track = builtin::get("ring").unwrap();
+        let nn = 400;
+        let ds = track.length() / nn as f64;
+        let s: Vec<f64> = (0..nn).map(|k| k as f64 * ds).collect();
+        let v: Vec<f64> = s
+            .iter()
+            .map(|s| 40.0 + 25.0 * (s / track.length() * std::f64::consts::TAU * 3.0).sin())
+            .collect();
+        let zeros = vec![0.0; nn];
+        let line = Raceline {
+            s,
+            v,
+            n: zeros.clone(),
+            chi: zeros.clone(),
+            ax: zeros.clone(),
+            ay: zeros.clone(),
+            jx: zeros.clone(),
+            jy: zeros.clone(),
+            t: zeros,
+            lap_time: 0.0,
+            status: SolveStatus::FixedPath,
+            iterations: 0,
+            solve_time_s: 0.0,
+            max_violation: 0.0,
+        };
+        RacingLine::new(&track, &line).unwrap()
+    }
+
+    /// `s_at_time` with the binary search its buckets replace.
+    fn s_at_time_reference(rl: &RacingLine, time: f64) -> f64 {
+        let laps = (time / rl.lap_time).floor();
+        let r = time - laps * rl.lap_time;
+        let m = rl.t.len();
+        let i = rl.t.partition_point(|&x| x <= r).clamp(1, m) - 1;
+        let (t0, t1) = (rl.t[i], if i + 1 < m { rl.t[i + 1] } else { rl.lap_time });
+        let w = if t1 > t0 {
+            ((r - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        laps * rl.length + (i as f64 + w) * (rl.ds / rl.sub as f64)
+    }
+
+    proptest! {
+        /// The bucketed search finds the binary search's sub-step, bit for bit, at any time,
+        /// at the sub-steps' own times and just beside them.
+        #[test]
+        fn s_at_time_equals_the_binary_search(x in -2.0f64..3.0, k in 0usize..100_000, side in 0usize..3) {
+            let rl = ring_line();
+            let time = x * rl.lap_time;
+            prop_assert_eq!(rl.s_at_time(time).to_bits(), s_at_time_reference(&rl, time).to_bits());
+            let tk = rl.t[k % rl.t.len()];
+            let at = [tk, tk.next_down(), tk.next_up()][side];
+            prop_assert_eq!(rl.s_at_time(at).to_bits(), s_at_time_reference(&rl, at).to_bits());
+        }
+    }
 }

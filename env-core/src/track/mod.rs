@@ -292,7 +292,10 @@ pub struct TrackSample {
 pub struct Track {
     name: String,
     nodes: TrackNodes,
-    domega: [Vec<f64>; 3],
+    /// Every node's interpolated quantities side by side, in [`TrackSample`]'s order after
+    /// `s` (the columns above, copied): a sample reads two adjacent rows instead of one value
+    /// from each of 17 columns.
+    rows: Vec<[f64; SAMPLE_COLUMNS]>,
     length: f64,
     /// Segment index for each bucket of width `bucket_ds`.
     buckets: Vec<u32>,
@@ -303,6 +306,9 @@ pub struct Track {
     /// Segments by xy cell, for the global projection.
     hash: frenet::SegmentHash,
 }
+
+/// The interpolated quantities of a [`TrackSample`] besides `s`.
+const SAMPLE_COLUMNS: usize = 17;
 
 /// Tolerance on the closure of a track file: last point vs first point [m].
 pub const CLOSURE_TOL_M: f64 = 0.01;
@@ -509,12 +515,36 @@ impl Track {
             .map(|r| frame(nodes.theta[r], nodes.mu[r], nodes.phi[r])[0])
             .collect();
         let hash = frenet::SegmentHash::new(&nodes.x, &nodes.y, max_half_width);
+        let rows = (0..rows)
+            .map(|r| {
+                let n = &nodes;
+                [
+                    n.x[r],
+                    n.y[r],
+                    n.z[r],
+                    n.theta[r],
+                    n.mu[r],
+                    n.phi[r],
+                    n.dtheta[r],
+                    n.dmu[r],
+                    n.dphi[r],
+                    n.w_right[r],
+                    n.w_left[r],
+                    n.omega_x[r],
+                    n.omega_y[r],
+                    n.omega_z[r],
+                    domega[0][r],
+                    domega[1][r],
+                    domega[2][r],
+                ]
+            })
+            .collect();
         Ok(Track {
             hash,
             node_t,
+            rows,
             name: name.to_string(),
             nodes,
-            domega,
             length,
             buckets,
             bucket_ds,
@@ -550,6 +580,10 @@ impl Track {
     /// `s` reduced into `[0, length)`.
     #[inline]
     pub fn wrap_s(&self, s: f64) -> f64 {
+        // Already within the lap: the remainder is `s` itself (fmod is exact), without its cost.
+        if s >= 0.0 && s < self.length {
+            return s;
+        }
         let w = s.rem_euclid(self.length);
         if w >= self.length { 0.0 } else { w }
     }
@@ -580,27 +614,31 @@ impl Track {
     pub fn sample(&self, s: f64) -> TrackSample {
         let s = self.wrap_s(s);
         let (i, w) = self.locate(s);
-        let n = &self.nodes;
-        let l = |c: &[f64]| Self::lerp(c, i, w);
+        let (a, b) = (&self.rows[i], &self.rows[i + 1]);
+        // The same lerp as [`Self::lerp`] on each column, from the two rows.
+        let mut v = [0.0; SAMPLE_COLUMNS];
+        for k in 0..SAMPLE_COLUMNS {
+            v[k] = a[k] + w * (b[k] - a[k]);
+        }
         TrackSample {
             s,
-            x: l(&n.x),
-            y: l(&n.y),
-            z: l(&n.z),
-            theta: l(&n.theta),
-            mu: l(&n.mu),
-            phi: l(&n.phi),
-            dtheta: l(&n.dtheta),
-            dmu: l(&n.dmu),
-            dphi: l(&n.dphi),
-            w_right: l(&n.w_right),
-            w_left: l(&n.w_left),
-            omega_x: l(&n.omega_x),
-            omega_y: l(&n.omega_y),
-            omega_z: l(&n.omega_z),
-            domega_x: l(&self.domega[0]),
-            domega_y: l(&self.domega[1]),
-            domega_z: l(&self.domega[2]),
+            x: v[0],
+            y: v[1],
+            z: v[2],
+            theta: v[3],
+            mu: v[4],
+            phi: v[5],
+            dtheta: v[6],
+            dmu: v[7],
+            dphi: v[8],
+            w_right: v[9],
+            w_left: v[10],
+            omega_x: v[11],
+            omega_y: v[12],
+            omega_z: v[13],
+            domega_x: v[14],
+            domega_y: v[15],
+            domega_z: v[16],
         }
     }
 

@@ -44,6 +44,29 @@ proptest! {
         prop_assert!((0.0..t.length()).contains(&a.s));
     }
 
+    /// A sample is the linear interpolation of every node column between the two nodes
+    /// around s, bit for bit (the sample reads a row table built from the columns).
+    #[test]
+    fn sample_interpolates_the_columns(k in 0usize..16, u in 0.0f64..1.0) {
+        let names = builtin::names();
+        let t = builtin::get(names[k % names.len()]).unwrap();
+        let cols = t.nodes().columns();
+        let s = t.wrap_s(u * t.length());
+        let ns = cols[0];
+        let i = ns.partition_point(|&x| x <= s).clamp(1, ns.len() - 1) - 1;
+        let w = (s - ns[i]) / (ns[i + 1] - ns[i]);
+        let a = t.sample(s);
+        let got = [
+            a.x, a.y, a.z, a.theta, a.mu, a.phi, a.dtheta, a.dmu, a.dphi, a.w_right, a.w_left,
+            a.omega_x, a.omega_y, a.omega_z,
+        ];
+        for (q, &g) in got.iter().enumerate() {
+            let c = cols[q + 1];
+            let want = c[i] + w * (c[i + 1] - c[i]);
+            prop_assert_eq!(g.to_bits(), want.to_bits(), "{}: column {} at s = {}", t.name(), q + 1, s);
+        }
+    }
+
     /// The frame is orthonormal and right-handed everywhere, and b points up.
     #[test]
     fn frame_is_orthonormal(u in 0.0f64..1.0) {

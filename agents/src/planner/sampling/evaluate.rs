@@ -167,10 +167,21 @@ impl Planner {
                     ..CandStat::default()
                 };
             }
+            // The lanes past `w` repeat lane 0 (finite, never read back), so that every
+            // step runs on whole vectors without a scalar tail.
+            for l in w..LANES {
+                for q in 0..6 {
+                    lanes.c[q][l] = lanes.c[q][0];
+                }
+                lanes.rel[l] = lanes.rel[0];
+            }
             // Friction per lane: 0 still evaluated, 1 finished (failed the filter), 2 left
             // for later (failed the curvature or band check first, or `friction` is off: the
             // grip cost is left to the bounded choice).
             let mut state = [if friction { 0u8 } else { 2 }; LANES];
+            // How many lanes are still evaluated (state 0): none, and the friction part of a
+            // step is skipped.
+            let mut active = if friction { w } else { 0 };
             // The friction test's lanes outside the shortcut: (lane, ã_x, ã_y, limits), θ.
             let mut need = [(0u8, 0.0f64, 0.0f64, NO_LIMITS); LANES];
             let mut thetas = [0.0f64; LANES];
@@ -179,7 +190,11 @@ impl Planner {
                 let last = j + 1 == nt;
                 // Δt = 0 at the last point: its speed and lateral terms add +0.
                 let dt = if last { 0.0 } else { self.dt(j) };
-                lanes.step(w, lp, self.times[j], cfg.w_v * dt, cfg.w_n * dt);
+                if active > 0 {
+                    lanes.step::<true>(lp, self.times[j], cfg.w_v * dt, cfg.w_n * dt);
+                } else {
+                    lanes.step::<false>(lp, self.times[j], cfg.w_v * dt, cfg.w_n * dt);
+                }
                 for o in 0..n_opp {
                     let (so, no, hl, hw) = self.preds[o * nt + j];
                     let ds = wrap_half(lp.s_wrapped - so, length);
@@ -199,6 +214,9 @@ impl Planner {
                         }
                     }
                 }
+                if active == 0 {
+                    continue;
+                }
                 // Friction: the lanes still evaluated, the shortcut first, then the look-ups.
                 let mut n_need = 0;
                 for l in 0..w {
@@ -207,6 +225,7 @@ impl Planner {
                     }
                     if lanes.kappa[l] > cfg.kappa_max || lanes.band[l] > 0.0 {
                         state[l] = 2;
+                        active -= 1;
                         continue;
                     }
                     let st = &mut out[l];
@@ -253,6 +272,7 @@ impl Planner {
                     if early_exit && e > 0.0 {
                         st.j_grip = f64::INFINITY;
                         state[l] = 1;
+                        active -= 1;
                     } else if !last {
                         st.j_grip += cfg.w_grip * over * dt;
                     }
@@ -326,14 +346,15 @@ impl Default for Lanes {
 }
 
 impl Lanes {
-    /// The first `w` lanes at the profile point `lp` (time `t`): lateral state, kinematics,
-    /// curvature and band maxima, speed and lateral costs (weights `wv_dt`, `wn_dt` include
-    /// Δt). The same arithmetic as [`lateral_at`](super::fast::lateral_at) and
-    /// [`fast_kinematics`].
+    /// All lanes at the profile point `lp` (time `t`): lateral state, kinematics, curvature
+    /// and band maxima, speed and lateral costs (weights `wv_dt`, `wn_dt` include Δt). The
+    /// same arithmetic as [`lateral_at`](super::fast::lateral_at) and [`fast_kinematics`].
+    /// Whole vectors: the lanes past a chunk's candidates hold copies (see the kernel).
+    /// Without `FRICTION` (no lane left for the friction test) only n is kept of the point's
+    /// state, and the compiler drops what only the friction test reads.
     #[inline(always)]
-    fn step(&mut self, w: usize, lp: &LongPoint, t: f64, wv_dt: f64, wn_dt: f64) {
-        let w = w.min(LANES);
-        for l in 0..w {
+    fn step<const FRICTION: bool>(&mut self, lp: &LongPoint, t: f64, wv_dt: f64, wn_dt: f64) {
+        for l in 0..LANES {
             let c = [
                 self.c[0][l],
                 self.c[1][l],
@@ -350,8 +371,11 @@ impl Lanes {
             self.jv[l] += wv_dt * dv * dv;
             let dn = lp.n_rl - n;
             self.jn[l] += wn_dt * dn * dn;
-            (self.n[l], self.nd[l], self.q[l], self.v2[l], self.v[l]) = (n, nd, f.q, f.v2, f.v);
-            (self.cc[l], self.sc[l], self.ax[l], self.ay[l]) = (f.cc, f.sc, f.ax, f.ay);
+            self.n[l] = n;
+            if FRICTION {
+                (self.nd[l], self.q[l], self.v2[l], self.v[l]) = (nd, f.q, f.v2, f.v);
+                (self.cc[l], self.sc[l], self.ax[l], self.ay[l]) = (f.cc, f.sc, f.ax, f.ay);
+            }
         }
     }
 

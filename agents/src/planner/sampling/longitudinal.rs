@@ -57,6 +57,10 @@ impl Planner {
         let nl = cfg.v_samples;
         let sd_max = (cfg.v_end_factor * cycle.sd0.max(cycle.sd_rl_t)).min(cfg.v_max);
         let sd_min = cfg.s_dot_min.min(sd_max);
+        // The fused pass tests friction on every profile (and needs gravity's terms there);
+        // with the grip cost deferred only the few candidates the bounded choice reaches do.
+        let eager = !self.grip_deferred() && !cfg.friction_2d;
+        self.grav_ready[..nl].fill(false);
         for i in 0..nl {
             let sd_e = if i + 1 == nl {
                 cycle.sd_rl_t
@@ -66,7 +70,25 @@ impl Planner {
             let poly = self.longitudinal_poly(ego, cycle, sd_e);
             self.long_polys[i] = (poly, cycle.relative_long);
             self.sample_profile(i, &poly, cycle, grip);
+            if eager {
+                self.ensure_gravity(i);
+            }
         }
+    }
+
+    /// Gravity's terms (`LongPoint::grav`) at profile `i`'s points, from the track samples
+    /// there, once per cycle; nothing with `friction_2d` (its test has no gravity terms).
+    pub(super) fn ensure_gravity(&mut self, i: usize) {
+        if self.grav_ready[i] || self.cfg.friction_2d {
+            return;
+        }
+        let nt = self.cfg.num_samples;
+        for j in i * nt..(i + 1) * nt {
+            let tr = &self.samples[j];
+            let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
+            self.long[j].grav = [-G * sm, G * cm * sp, G * sm, G * cm * cp];
+        }
+        self.grav_ready[i] = true;
     }
 
     /// The quartic of the profile that ends at speed `sd_e`: s(t) itself, or, for relative
@@ -144,7 +166,6 @@ impl Planner {
         } else {
             (v, a)
         };
-        let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
         let lp = LongPoint {
             s,
             s_dot: sd,
@@ -162,7 +183,7 @@ impl Planner {
             oy_sd2: tr.omega_y * sd * sd,
             band_lo: tr.w_right + half_w,
             band_hi: tr.w_left - half_w,
-            grav: [-G * sm, G * cm * sp, G * sm, G * cm * cp],
+            grav: [0.0; 4],
             row: match grip {
                 GripSource::Map(g) => g.row_offset(sw),
                 GripSource::Uniform(_) => 0,

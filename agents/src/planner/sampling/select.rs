@@ -7,8 +7,16 @@ use crate::planner::trajectory::TrajPoint;
 
 use super::{CandStat, GripSource, PlanStats, Planner};
 
-/// A feasibility check: (enabled, violation measure of a candidate, largest valid measure).
-type Check = (bool, fn(&CandStat) -> f64, f64);
+/// The violation measure of check `Q` (0 curvature, 1 track band, 2 friction, 3 collisions).
+#[inline(always)]
+fn measure<const Q: usize>(c: &CandStat) -> f64 {
+    match Q {
+        0 => c.kappa,
+        1 => c.band,
+        2 => c.friction,
+        _ => c.collisions as f64,
+    }
+}
 
 impl Planner {
     /// Step 5: the curvature, track-band, friction and collision checks in turn on the
@@ -24,26 +32,27 @@ impl Planner {
         let cfg = &self.cfg;
         let nc = cfg.candidates();
         let early = cfg.friction_filter;
-        let kmax = cfg.kappa_max;
-        let checks: [Check; 4] = [
-            (true, |c| c.kappa, kmax),
-            (true, |c| c.band, 0.0),
-            (cfg.friction_filter, |c| c.friction, 0.0),
-            (
-                cfg.collision_check && has_opponents,
-                |c| c.collisions as f64,
-                0.0,
-            ),
+        // (enabled, largest valid measure) of each check.
+        let checks = [
+            (true, cfg.kappa_max),
+            (true, 0.0),
+            (cfg.friction_filter, 0.0),
+            (cfg.collision_check && has_opponents, 0.0),
         ];
         self.valid[..nc].fill(true);
         let deferred = self.grip_deferred();
-        for (q, &(on, measure, limit)) in checks.iter().enumerate() {
+        for (q, &(on, limit)) in checks.iter().enumerate() {
             if q == 2 && !deferred {
                 self.complete_friction(nc, grip, early);
             }
-            if on && !self.apply_check(nc, measure, limit) {
-                last.fallback = true;
-            }
+            let passed = !on
+                || match q {
+                    0 => self.apply_check(nc, measure::<0>, limit),
+                    1 => self.apply_check(nc, measure::<1>, limit),
+                    2 => self.apply_check(nc, measure::<2>, limit),
+                    _ => self.apply_check(nc, measure::<3>, limit),
+                };
+            last.fallback |= !passed;
             last.valid[q] = self.valid[..nc].iter().filter(|v| **v).count();
         }
     }
@@ -51,7 +60,8 @@ impl Planner {
     /// One soft check: drops the valid candidates whose `measure` exceeds `limit`; if none is
     /// within it, keeps only the one of the smallest measure (the first of equals) and returns
     /// false.
-    fn apply_check(&mut self, nc: usize, measure: fn(&CandStat) -> f64, limit: f64) -> bool {
+    #[inline(always)]
+    fn apply_check(&mut self, nc: usize, measure: impl Fn(&CandStat) -> f64, limit: f64) -> bool {
         let mut any = false;
         let mut best = (f64::INFINITY, usize::MAX);
         for c in 0..nc {
@@ -114,12 +124,27 @@ impl Planner {
                 order.push((st.j_v + st.j_n + st.j_p, c));
             }
         }
-        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
         let mut best = (f64::INFINITY, usize::MAX);
+        // The first in that order is evaluated on its own; only those not beyond its total
+        // can come next (the same candidates in the same order as sorting all: usually a
+        // handful, so the sort is short).
+        if let Some(&(base, c)) = order.iter().min_by(|a, b| by(a, b)) {
+            self.ensure_gravity(self.candidate(c).0);
+            let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
+            let st = &mut self.stats[c];
+            st.j_grip = j_grip;
+            st.friction_done = j_grip.is_finite();
+            best = (st.total(), c);
+            let bound = best.0;
+            order.retain(|&(b, k)| k != c && b.total_cmp(&bound).is_le());
+        }
+        order.sort_unstable_by(by);
         for &(base, c) in &order {
             if base > best.0 {
                 break;
             }
+            self.ensure_gravity(self.candidate(c).0);
             let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
             let st = &mut self.stats[c];
             st.j_grip = j_grip;
