@@ -57,10 +57,11 @@ impl Planner {
         let nl = cfg.v_samples;
         let sd_max = (cfg.v_end_factor * cycle.sd0.max(cycle.sd_rl_t)).min(cfg.v_max);
         let sd_min = cfg.s_dot_min.min(sd_max);
-        // The fused pass tests friction on every profile (and needs gravity's terms there);
-        // with the grip cost deferred only the few candidates the bounded choice reaches do.
-        let eager = !self.grip_deferred() && !cfg.friction_2d;
-        self.grav_ready[..nl].fill(false);
+        // The fused pass tests friction on every profile (and needs gravity's terms and the
+        // map rows there); with the grip cost deferred only the few candidates the bounded
+        // choice reaches do.
+        let eager = !self.grip_deferred();
+        self.friction_ready[..nl].fill(false);
         for i in 0..nl {
             let sd_e = if i + 1 == nl {
                 cycle.sd_rl_t
@@ -69,26 +70,34 @@ impl Planner {
             };
             let poly = self.longitudinal_poly(ego, cycle, sd_e);
             self.long_polys[i] = (poly, cycle.relative_long);
-            self.sample_profile(i, &poly, cycle, grip);
+            self.sample_profile(i, &poly, cycle);
             if eager {
-                self.ensure_gravity(i);
+                self.ensure_friction_terms(i, grip);
             }
         }
     }
 
-    /// Gravity's terms (`LongPoint::grav`) at profile `i`'s points, from the track samples
-    /// there, once per cycle; nothing with `friction_2d` (its test has no gravity terms).
-    pub(super) fn ensure_gravity(&mut self, i: usize) {
-        if self.grav_ready[i] || self.cfg.friction_2d {
+    /// What only the friction test reads at profile `i`'s points, once per cycle: gravity's
+    /// terms (`LongPoint::grav`, not with `friction_2d`) and the belief map's row offset
+    /// (`LongPoint::row`, with a map).
+    pub(super) fn ensure_friction_terms(&mut self, i: usize, grip: &GripSource<'_>) {
+        if self.friction_ready[i] {
             return;
         }
         let nt = self.cfg.num_samples;
+        let gravity = !self.cfg.friction_2d;
         for j in i * nt..(i + 1) * nt {
             let tr = &self.samples[j];
-            let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
-            self.long[j].grav = [-G * sm, G * cm * sp, G * sm, G * cm * cp];
+            if gravity {
+                let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
+                self.long[j].grav = [-G * sm, G * cm * sp, G * sm, G * cm * cp];
+            }
+            self.long[j].row = match grip {
+                GripSource::Map(g) => g.row_offset(tr.s),
+                GripSource::Uniform(_) => 0,
+            };
         }
-        self.grav_ready[i] = true;
+        self.friction_ready[i] = true;
     }
 
     /// The quartic of the profile that ends at speed `sd_e`: s(t) itself, or, for relative
@@ -129,7 +138,7 @@ impl Planner {
 
     /// Profile `i` (quartic `poly`) at the planner's times, into its slots of `long` and
     /// `samples`.
-    fn sample_profile(&mut self, i: usize, poly: &Quartic, cycle: &Cycle, grip: &GripSource<'_>) {
+    fn sample_profile(&mut self, i: usize, poly: &Quartic, cycle: &Cycle) {
         let nt = self.cfg.num_samples;
         for j in 0..nt {
             let [x, v, a, _] = poly.eval(self.times[j]);
@@ -140,7 +149,7 @@ impl Planner {
             } else {
                 self.line.s_at_time(cycle.t0 + x).max(cycle.s0)
             };
-            let (lp, tr) = self.profile_point(s, v, a, cycle, grip);
+            let (lp, tr) = self.profile_point(s, v, a, cycle);
             self.long[i * nt + j] = lp;
             self.samples[i * nt + j] = tr;
         }
@@ -149,14 +158,7 @@ impl Planner {
     /// The profile point at arc length `s` where the quartic's rate is `v` and its derivative
     /// `a` (ṡ and s̈, or, for relative profiles, τ̇ and τ̈), and the track there.
     #[inline]
-    fn profile_point(
-        &self,
-        s: f64,
-        v: f64,
-        a: f64,
-        cycle: &Cycle,
-        grip: &GripSource<'_>,
-    ) -> (LongPoint, TrackSample) {
+    fn profile_point(&self, s: f64, v: f64, a: f64, cycle: &Cycle) -> (LongPoint, TrackSample) {
         let half_w = cycle.half_w;
         let sw = self.track.wrap_s(s);
         let tr = self.track.sample(sw);
@@ -184,10 +186,7 @@ impl Planner {
             band_lo: tr.w_right + half_w,
             band_hi: tr.w_left - half_w,
             grav: [0.0; 4],
-            row: match grip {
-                GripSource::Map(g) => g.row_offset(sw),
-                GripSource::Uniform(_) => 0,
-            },
+            row: 0,
         };
         (lp, tr)
     }

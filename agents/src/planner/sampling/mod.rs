@@ -121,9 +121,10 @@ struct LongPoint {
     band_lo: f64,
     band_hi: f64,
     /// Gravity's components: `−g sin μ`, `g cos μ sin φ`, `g sin μ`, `g cos μ cos φ` (filled
-    /// per profile only where a friction test needs them, see [`Planner::ensure_gravity`]).
+    /// per profile only where a friction test needs them, see
+    /// [`Planner::ensure_friction_terms`]).
     grav: [f64; 4],
-    /// Offset of the belief map's row at `s_wrapped` (0 for a uniform θ).
+    /// Offset of the belief map's row at `s_wrapped` (0 for a uniform θ; filled as `grav`).
     row: usize,
 }
 
@@ -163,8 +164,8 @@ pub struct Planner {
     long: Vec<LongPoint>,
     samples: Vec<TrackSample>,
     long_polys: Vec<(Quartic, bool)>,
-    /// Per profile: whether its points' `grav` is filled this cycle.
-    grav_ready: Vec<bool>,
+    /// Per profile: whether its points' `grav` and `row` are filled this cycle.
+    friction_ready: Vec<bool>,
     lat_polys: Vec<Quintic>,
     stats: Vec<CandStat>,
     block: Vec<CandStat>,
@@ -246,7 +247,7 @@ impl Planner {
             long: Vec::new(),
             samples: Vec::new(),
             long_polys: Vec::new(),
-            grav_ready: Vec::new(),
+            friction_ready: Vec::new(),
             lat_polys: Vec::new(),
             stats: Vec::new(),
             block: Vec::new(),
@@ -270,7 +271,7 @@ impl Planner {
         self.long.resize(nl * nt, LongPoint::default());
         self.samples.resize(nl * nt, self.track.sample(0.0));
         self.long_polys.resize(nl, (Quartic { c: [0.0; 5] }, false));
-        self.grav_ready.resize(nl, false);
+        self.friction_ready.resize(nl, false);
         self.lat_polys
             .resize(c.candidates(), Quintic { c: [0.0; 6] });
         self.stats.resize(c.candidates(), CandStat::default());

@@ -130,7 +130,7 @@ impl Planner {
         // can come next (the same candidates in the same order as sorting all: usually a
         // handful, so the sort is short).
         if let Some(&(base, c)) = order.iter().min_by(|a, b| by(a, b)) {
-            self.ensure_gravity(self.candidate(c).0);
+            self.ensure_friction_terms(self.candidate(c).0, grip);
             let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
             let st = &mut self.stats[c];
             st.j_grip = j_grip;
@@ -144,7 +144,7 @@ impl Planner {
             if base > best.0 {
                 break;
             }
-            self.ensure_gravity(self.candidate(c).0);
+            self.ensure_friction_terms(self.candidate(c).0, grip);
             let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
             let st = &mut self.stats[c];
             st.j_grip = j_grip;

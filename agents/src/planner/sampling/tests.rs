@@ -118,6 +118,11 @@ fn fused_pass_matches_per_candidate_evaluation() {
                     );
                 }
             }
+            // The full evaluations below need every profile's friction terms (the cycle
+            // fills them only where a friction test ran).
+            for i in 0..nl {
+                p.ensure_friction_terms(i, &grip);
+            }
             let length = track.length();
             let (mut done, mut collided, mut stopped) = (0, 0, 0);
             for c in 0..cfg.candidates() {
