@@ -60,6 +60,10 @@ pub struct RacingLine {
     /// its start (where [`RacingLine::s_at_time`]'s search begins: O(1) instead of a binary
     /// search).
     t_buckets: Vec<u32>,
+    /// Buckets per second of the time law.
+    buckets_per_s: f64,
+    /// The time law's sub-step `ds / sub` [m].
+    h: f64,
 }
 
 impl RacingLine {
@@ -123,6 +127,8 @@ impl RacingLine {
             sub,
             t: Vec::new(),
             t_buckets: Vec::new(),
+            buckets_per_s: 0.0,
+            h: ds / sub as f64,
         };
         // Time law: the trapezoid of 1/ṡ on the sub-steps.
         let m = nn * sub;
@@ -154,6 +160,7 @@ impl RacingLine {
                 k as u32
             })
             .collect();
+        rl.buckets_per_s = m as f64 / rl.lap_time;
         rl.t = t;
         Ok(rl)
     }
@@ -179,7 +186,8 @@ impl RacingLine {
             s.rem_euclid(self.length)
         };
         let x = s / self.ds;
-        let i = (x.floor() as usize).min(nn - 1);
+        // x ≥ 0 (or NaN): truncation is the floor, without its call.
+        let i = (x as usize).min(nn - 1);
         (i, (i + 1) % nn, (x - i as f64).clamp(0.0, 1.0))
     }
 
@@ -248,13 +256,24 @@ impl RacingLine {
     /// Arc length (unwrapped) at which the line's time law reaches `time` (inverse of
     /// [`RacingLine::time_at`]).
     pub fn s_at_time(&self, time: f64) -> f64 {
-        let laps = (time / self.lap_time).floor();
-        let r = time - laps * self.lap_time;
+        // Within the first lap (clear of its end, where time / lap_time could round to 1):
+        // no lap to take off.
+        let first = time >= 0.0 && time < self.lap_time * (1.0 - 1e-12);
+        let laps = if first {
+            0.0
+        } else {
+            (time / self.lap_time).floor()
+        };
+        let r = if first {
+            time
+        } else {
+            time - laps * self.lap_time
+        };
         let m = self.t.len();
         // The last sub-step at or before r (0 if none): the bucket's, walked forward (and back,
         // for rounding at a bucket's edge); the same index as a binary search.
         let nb = self.t_buckets.len();
-        let b = ((r / self.lap_time * nb as f64) as usize).min(nb - 1);
+        let b = ((r * self.buckets_per_s) as usize).min(nb - 1);
         let mut i = self.t_buckets[b] as usize;
         while i + 1 < m && self.t[i + 1] <= r {
             i += 1;
@@ -275,7 +294,8 @@ impl RacingLine {
         } else {
             0.0
         };
-        laps * self.length + (i as f64 + w) * (self.ds / self.sub as f64)
+        let s = (i as f64 + w) * self.h;
+        if first { s } else { laps * self.length + s }
     }
 }
 

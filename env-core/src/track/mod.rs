@@ -297,9 +297,9 @@ pub struct Track {
     /// from each of 17 columns.
     rows: Vec<[f64; SAMPLE_COLUMNS]>,
     length: f64,
-    /// Segment index for each bucket of width `bucket_ds`.
+    /// Segment index for each bucket of width `1 / buckets_per_m`.
     buckets: Vec<u32>,
-    bucket_ds: f64,
+    buckets_per_m: f64,
     max_half_width: f64,
     /// Unit tangent at every node.
     node_t: Vec<[f64; 3]>,
@@ -547,7 +547,7 @@ impl Track {
             nodes,
             length,
             buckets,
-            bucket_ds,
+            buckets_per_m: 1.0 / bucket_ds,
             max_half_width,
         })
     }
@@ -593,7 +593,9 @@ impl Track {
     pub(crate) fn locate(&self, s: f64) -> (usize, f64) {
         let ns = &self.nodes.s;
         let last = ns.len() - 1;
-        let b = ((s / self.bucket_ds) as usize).min(self.buckets.len() - 1);
+        // Any bucket near s will do (the walks below find the segment exactly): by the
+        // inverse width, without a division.
+        let b = ((s * self.buckets_per_m) as usize).min(self.buckets.len() - 1);
         let mut i = self.buckets[b] as usize;
         while i + 1 < last && ns[i + 1] <= s {
             i += 1;
