@@ -258,16 +258,11 @@ impl RacingLine {
     pub fn s_at_time(&self, time: f64) -> f64 {
         // Within the first lap (clear of its end, where time / lap_time could round to 1):
         // no lap to take off.
-        let first = time >= 0.0 && time < self.lap_time * (1.0 - 1e-12);
-        let laps = if first {
-            0.0
+        let (laps, r) = if time >= 0.0 && time < self.lap_time * (1.0 - 1e-12) {
+            (0.0, time)
         } else {
-            (time / self.lap_time).floor()
-        };
-        let r = if first {
-            time
-        } else {
-            time - laps * self.lap_time
+            let laps = (time / self.lap_time).floor();
+            (laps, time - laps * self.lap_time)
         };
         let m = self.t.len();
         // The last sub-step at or before r (0 if none): the bucket's, walked forward (and back,
@@ -294,8 +289,7 @@ impl RacingLine {
         } else {
             0.0
         };
-        let s = (i as f64 + w) * self.h;
-        if first { s } else { laps * self.length + s }
+        laps * self.length + (i as f64 + w) * self.h
     }
 }
 
@@ -343,7 +337,9 @@ mod tests {
     use crate::raceline::SolveStatus;
 
     /// A line on the built-in ring with a speed that varies along the lap (so the time law's
-    /// steps are uneven) and the planner's view of it.
+    /// steps are uneven), the planner's view of it, built once for all cases.
+    static RING_LINE: std::sync::LazyLock<RacingLine> = std::sync::LazyLock::new(ring_line);
+
     fn ring_line() -> RacingLine {
         let track = builtin::get("ring").unwrap();
         let nn = 400;
@@ -393,12 +389,12 @@ mod tests {
         /// at the sub-steps' own times and just beside them.
         #[test]
         fn s_at_time_equals_the_binary_search(x in -2.0f64..3.0, k in 0usize..100_000, side in 0usize..3) {
-            let rl = ring_line();
+            let rl = &*RING_LINE;
             let time = x * rl.lap_time;
-            prop_assert_eq!(rl.s_at_time(time).to_bits(), s_at_time_reference(&rl, time).to_bits());
+            prop_assert_eq!(rl.s_at_time(time).to_bits(), s_at_time_reference(rl, time).to_bits());
             let tk = rl.t[k % rl.t.len()];
             let at = [tk, tk.next_down(), tk.next_up()][side];
-            prop_assert_eq!(rl.s_at_time(at).to_bits(), s_at_time_reference(&rl, at).to_bits());
+            prop_assert_eq!(rl.s_at_time(at).to_bits(), s_at_time_reference(rl, at).to_bits());
         }
     }
 }

@@ -307,8 +307,10 @@ pub struct Track {
     hash: frenet::SegmentHash,
 }
 
-/// The interpolated quantities of a [`TrackSample`] besides `s`.
+/// The interpolated quantities of a [`TrackSample`] besides `s`: the node columns after `s`
+/// and the three Ω′.
 const SAMPLE_COLUMNS: usize = 17;
+const _: () = assert!(COLUMNS.len() - 1 + 3 == SAMPLE_COLUMNS);
 
 /// Tolerance on the closure of a track file: last point vs first point [m].
 pub const CLOSURE_TOL_M: f64 = 0.01;
@@ -515,28 +517,15 @@ impl Track {
             .map(|r| frame(nodes.theta[r], nodes.mu[r], nodes.phi[r])[0])
             .collect();
         let hash = frenet::SegmentHash::new(&nodes.x, &nodes.y, max_half_width);
+        // The node columns after s (`TrackNodes::columns`, TrackSample's order), then Ω′.
+        let cols = nodes.columns();
         let rows = (0..rows)
             .map(|r| {
-                let n = &nodes;
-                [
-                    n.x[r],
-                    n.y[r],
-                    n.z[r],
-                    n.theta[r],
-                    n.mu[r],
-                    n.phi[r],
-                    n.dtheta[r],
-                    n.dmu[r],
-                    n.dphi[r],
-                    n.w_right[r],
-                    n.w_left[r],
-                    n.omega_x[r],
-                    n.omega_y[r],
-                    n.omega_z[r],
-                    domega[0][r],
-                    domega[1][r],
-                    domega[2][r],
-                ]
+                let mut row = [0.0; SAMPLE_COLUMNS];
+                for (v, c) in row.iter_mut().zip(cols[1..].iter().copied().chain(&domega)) {
+                    *v = c[r];
+                }
+                row
             })
             .collect();
         Ok(Track {

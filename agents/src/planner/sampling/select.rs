@@ -130,12 +130,7 @@ impl Planner {
         // can come next (the same candidates in the same order as sorting all: usually a
         // handful, so the sort is short).
         if let Some(&(base, c)) = order.iter().min_by(|a, b| by(a, b)) {
-            self.ensure_friction_terms(self.candidate(c).0, grip);
-            let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
-            let st = &mut self.stats[c];
-            st.j_grip = j_grip;
-            st.friction_done = j_grip.is_finite();
-            best = (st.total(), c);
+            best = (self.bounded_total(c, grip, base, best.0), c);
             let bound = best.0;
             order.retain(|&(b, k)| k != c && b.total_cmp(&bound).is_le());
         }
@@ -144,18 +139,24 @@ impl Planner {
             if base > best.0 {
                 break;
             }
-            self.ensure_friction_terms(self.candidate(c).0, grip);
-            let j_grip = self.grip_cost_bounded(c, grip, base, best.0);
-            let st = &mut self.stats[c];
-            st.j_grip = j_grip;
-            st.friction_done = j_grip.is_finite();
-            let total = st.total();
-            if best.1 == usize::MAX || total < best.0 || (total == best.0 && c < best.1) {
+            let total = self.bounded_total(c, grip, base, best.0);
+            if total < best.0 || (total == best.0 && c < best.1) {
                 best = (total, c);
             }
         }
         self.order = order;
         if best.1 == usize::MAX { 0 } else { best.1 }
+    }
+
+    /// Candidate `c`'s total with its grip cost summed against the bound `best`
+    /// ([`Self::grip_cost_bounded`]; +∞ beyond it), the grip cost kept in its stats.
+    fn bounded_total(&mut self, c: usize, grip: &GripSource<'_>, base: f64, best: f64) -> f64 {
+        self.ensure_friction_terms(self.candidate(c).0, grip);
+        let j_grip = self.grip_cost_bounded(c, grip, base, best);
+        let st = &mut self.stats[c];
+        st.j_grip = j_grip;
+        st.friction_done = j_grip.is_finite();
+        st.total()
     }
 
     /// The valid candidate nearest to the target (see [`Planner::set_target`]; without one,
