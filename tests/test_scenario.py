@@ -54,10 +54,12 @@ def _needs_missing_data(e: Exception) -> bool:
 def test_each_shipped_scenario_and_variant_loads_and_runs_briefly(tmp_path):
     for name in builtin_scenarios():
         text = (REPO / "tracks" / "scenarios" / f"{name}.toml").read_text()
-        # Briefly: 0.3 s simulated, a coarse raceline OCP, a two-round planner benchmark (the
-        # full ones are the Rust tests' and the golden figures').
+        # Briefly: 0.3 s simulated, a coarse raceline OCP, a five-round planner benchmark (the
+        # full ones are the Rust tests' and the golden figures'). Five paired rounds, so that
+        # their median ratio survives a round the other test processes preempt (two rounds of
+        # two ~1 ms cycles gave 0.37 once under `make test`'s load).
         short = {"duration =": "duration = 0.3", "ds =": "ds = 20.0"}
-        short |= {"rounds =": "rounds = 2", "per_round =": "per_round = 2"}
+        short |= {"rounds =": "rounds = 5", "per_round =": "per_round = 5"}
         text = "\n".join(
             next((v for k, v in short.items() if ln.startswith(k)), ln) for ln in text.splitlines()
         )
