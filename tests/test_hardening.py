@@ -24,6 +24,11 @@ from griprace import GripMap, Track
 from griprace.scenario import Scenario
 
 BUILTIN = Path(__file__).resolve().parent.parent / "tracks"
+LVMS = (BUILTIN / "scenarios" / "lvms-outside-pass.toml").read_text()
+# The Las Vegas pass made long on any machine: 300 simulated seconds instead of 10 (the shipped
+# run takes about 1 s on a slow machine, shorter than the interrupt tests wait before the signal).
+LONG_LVMS = LVMS.replace("\nduration = 10.0\n", "\nduration = 300.0\n")
+assert LONG_LVMS != LVMS, "lvms-outside-pass.toml no longer has `duration = 10.0`"
 
 
 def run_py(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -194,10 +199,11 @@ def sigint_child(call: str, setup: str = "") -> str:
         # next test).
         "griprace.optimize_raceline(griprace.Track.builtin('lvms_oval'), ds=4.0, tol=1e-14)",
         # A long scenario run.
-        "griprace.scenario.Scenario.load('lvms-outside-pass').run()",
+        f"griprace.scenario.Scenario.from_toml({LONG_LVMS!r}).run()",
         # The g-g-g-v generation.
         "griprace.generate_gg(n_alpha=400)",
     ],
+    ids=["raceline", "scenario", "gg"],
 )
 def test_ctrl_c_interrupts_a_long_call_within_half_a_second(call):
     # The call must return within 0.5 s of Python seeing the signal.
@@ -282,9 +288,6 @@ def test_theta_zero_cannot_be_driven_on():
     for key in ("truth", "belief"):
         with pytest.raises(ValueError, match=r"cannot drive below θ = 0.05"):
             gym.make("GripRace-v0", n_cars=1, **{key: zero})
-
-
-LVMS = (BUILTIN / "scenarios" / "lvms-outside-pass.toml").read_text()
 
 
 def load_text(tmp_path: Path, text: str) -> Scenario:
@@ -413,7 +416,7 @@ def test_interrupt_stops_long_calls_running_in_other_threads():
 
     def long_run() -> None:
         try:
-            Scenario.load("lvms-outside-pass").run()
+            Scenario.from_toml(LONG_LVMS).run()
         except BaseException as e:  # noqa: BLE001 - collected for the assertion
             caught.append(e)
 
