@@ -602,6 +602,7 @@ impl Track {
     }
 
     /// Every quantity at `s` (any real s; wrapped), linearly interpolated as in the reference.
+    #[inline]
     pub fn sample(&self, s: f64) -> TrackSample {
         let s = self.wrap_s(s);
         let (i, w) = self.locate(s);

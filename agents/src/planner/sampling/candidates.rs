@@ -7,10 +7,14 @@ use crate::planner::poly::Quintic;
 
 use super::{Cycle, EgoState, Planner, linspace_into};
 
-/// The end of a longitudinal profile's horizon: the band for the car's centre and the
-/// headings of the right boundary, the racing line and the left boundary there.
+/// The end of a longitudinal profile's horizon: the band for the car's centre, the track's
+/// edges and Ω_z, and the headings of the right boundary, the racing line and the left
+/// boundary there.
 #[derive(Debug, Clone, Copy)]
 struct ProfileEnd {
+    w_right: f64,
+    w_left: f64,
+    omega_z: f64,
     lo: f64,
     hi: f64,
     chi_rb: f64,
@@ -30,12 +34,13 @@ impl Planner {
             let end = self.profile_end(i, cycle.half_w);
             linspace_into(end.lo, end.hi, nlat - 1, n_end.as_mut_slice());
             n_end.as_mut_slice()[nlat - 1] = self.long[i * nt + nt - 1].n_rl;
-            for set in 0..n_sets {
-                let relative = set == 1;
-                for k in 0..nlat {
+            for k in 0..nlat {
+                let n_e = n_end.as_slice()[k];
+                // The end state is the same for both sets; only the quintic differs.
+                let (nd_e, ndd_e) = self.lateral_end(i, &end, n_e);
+                for set in 0..n_sets {
                     let c = (set * nl + i) * nlat + k;
-                    let n_e = n_end.as_slice()[k];
-                    self.lat_polys[c] = self.lateral_poly(ego, i, &end, n_e, relative);
+                    self.lat_polys[c] = self.lateral_poly(ego, i, n_e, nd_e, ndd_e, set == 1);
                 }
             }
         }
@@ -47,7 +52,7 @@ impl Planner {
     fn profile_end(&self, i: usize, half_w: f64) -> ProfileEnd {
         let nt = self.cfg.num_samples;
         let last = &self.long[i * nt + nt - 1];
-        let tr_e = &self.samples[i * nt + nt - 1];
+        let tr_e = &self.track.sample(last.s_wrapped);
         let s_e = self.track.wrap_s(last.s);
         let (lo, hi) = (tr_e.w_right + half_w, tr_e.w_left - half_w);
         let (lo, hi) = if lo < hi {
@@ -64,6 +69,9 @@ impl Planner {
             ((tp.w_right - tm.w_right) / (2.0 * h) / (1.0 - tr_e.w_right * tr_e.omega_z)).atan();
         let chi_rl = self.line.at(s_e).chi;
         ProfileEnd {
+            w_right: tr_e.w_right,
+            w_left: tr_e.w_left,
+            omega_z: tr_e.omega_z,
             lo,
             hi,
             chi_rb,
@@ -72,21 +80,14 @@ impl Planner {
         }
     }
 
-    /// The lateral quintic from `ego` to the end offset `n_e` of profile `i` (end `end`), its
-    /// heading and lateral acceleration piecewise-linear in `n_e` between the right boundary's,
-    /// the racing line's and the left boundary's (`relative`: the offset from the racing line).
+    /// The lateral rate and acceleration at the end offset `n_e` of profile `i` (end `end`):
+    /// its heading and lateral acceleration piecewise-linear in `n_e` between the right
+    /// boundary's, the racing line's and the left boundary's.
     #[inline]
-    fn lateral_poly(
-        &self,
-        ego: &EgoState,
-        i: usize,
-        end: &ProfileEnd,
-        n_e: f64,
-        relative: bool,
-    ) -> Quintic {
-        let (nt, big_t) = (self.cfg.num_samples, self.cfg.horizon);
+    fn lateral_end(&self, i: usize, end: &ProfileEnd, n_e: f64) -> (f64, f64) {
+        let nt = self.cfg.num_samples;
         let last = &self.long[i * nt + nt - 1];
-        let tr_e = &self.samples[i * nt + nt - 1];
+        let tr_e = end;
         let chi_e = three_knots(
             n_e,
             [
@@ -104,6 +105,23 @@ impl Planner {
                 (tr_e.w_left, 0.0),
             ],
         );
+        (nd_e, ndd_e)
+    }
+
+    /// The lateral quintic from `ego` to the end state (`n_e`, `nd_e`, `ndd_e`) of profile
+    /// `i` ([`Self::lateral_end`]; `relative`: the offset from the racing line).
+    #[inline]
+    fn lateral_poly(
+        &self,
+        ego: &EgoState,
+        i: usize,
+        n_e: f64,
+        nd_e: f64,
+        ndd_e: f64,
+        relative: bool,
+    ) -> Quintic {
+        let (nt, big_t) = (self.cfg.num_samples, self.cfg.horizon);
+        let last = &self.long[i * nt + nt - 1];
         let first = &self.long[i * nt];
         if relative {
             Quintic::from_bc(

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use griprace_env_core::gg::Limits;
 
-use super::fast::{Fast, fast_kinematics, lateral_coef};
+use super::fast::{Fast, fast_kinematics, lateral_coef, lateral_numerator, speed_terms};
 use super::friction::Octagon;
 use super::{CandStat, GripSource, LongPoint, Planner, wrap_half};
 
@@ -351,32 +351,63 @@ impl Lanes {
     /// same arithmetic as [`lateral_at`](super::fast::lateral_at) and [`fast_kinematics`].
     /// Whole vectors: the lanes past a chunk's candidates hold copies (see the kernel).
     /// Without `FRICTION` (no lane left for the friction test) only n is kept of the point's
-    /// state, and the compiler drops what only the friction test reads.
+    /// state, and the curvature's two divisions run only when some lane's |κ| may exceed its
+    /// maximum so far ([`may_raise`]; the same maxima, bit for bit).
     #[inline(always)]
     fn step<const FRICTION: bool>(&mut self, lp: &LongPoint, t: f64, wv_dt: f64, wn_dt: f64) {
-        for l in 0..LANES {
-            let c = [
-                self.c[0][l],
-                self.c[1][l],
-                self.c[2][l],
-                self.c[3][l],
-                self.c[4][l],
-                self.c[5][l],
-            ];
-            let (n, nd, ndd) = lateral_coef(lp, &c, t, self.rel[l]);
-            let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
-            self.kappa[l] = self.kappa[l].max((f.ay / f.v2).abs());
-            self.band[l] = self.band[l].max((lp.band_lo - n).max(n - lp.band_hi));
-            let dv = (f.v - lp.v_rl) * lp.inv_v_rl;
-            self.jv[l] += wv_dt * dv * dv;
-            let dn = lp.n_rl - n;
-            self.jn[l] += wn_dt * dn * dn;
-            self.n[l] = n;
-            if FRICTION {
+        if FRICTION {
+            for l in 0..LANES {
+                let (n, nd, ndd) = lateral_coef(lp, &self.coef(l), t, self.rel[l]);
+                let f = fast_kinematics(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
+                self.kappa[l] = self.kappa[l].max((f.ay / f.v2).abs());
+                self.costs(l, lp, n, f.v, wv_dt, wn_dt);
                 (self.nd[l], self.q[l], self.v2[l], self.v[l]) = (nd, f.q, f.v2, f.v);
                 (self.cc[l], self.sc[l], self.ax[l], self.ay[l]) = (f.cc, f.sc, f.ax, f.ay);
             }
+            return;
         }
+        let mut raise = false;
+        for l in 0..LANES {
+            let (n, nd, ndd) = lateral_coef(lp, &self.coef(l), t, self.rel[l]);
+            let (sd, oz) = (lp.s_dot, lp.omega_z);
+            let (q, _, v2, v) = speed_terms(sd, n, nd, oz);
+            let w = lp.domega_z * sd * n + oz * nd;
+            let y = lateral_numerator(sd, lp.s_ddot, nd, ndd, oz, q, w);
+            raise |= may_raise(self.kappa[l], y, v2, v);
+            self.costs(l, lp, n, v, wv_dt, wn_dt);
+            (self.ay[l], self.v2[l], self.v[l]) = (y, v2, v);
+        }
+        if raise {
+            for l in 0..LANES {
+                // a_y = y · (1 / V), as in `fast_kinematics`.
+                let ay = self.ay[l] * (1.0 / self.v[l]);
+                self.kappa[l] = self.kappa[l].max((ay / self.v2[l]).abs());
+            }
+        }
+    }
+
+    /// Lane `l`'s lateral coefficients.
+    #[inline(always)]
+    fn coef(&self, l: usize) -> [f64; 6] {
+        [
+            self.c[0][l],
+            self.c[1][l],
+            self.c[2][l],
+            self.c[3][l],
+            self.c[4][l],
+            self.c[5][l],
+        ]
+    }
+
+    /// Lane `l`'s band maximum, speed and lateral costs at `lp` (its n and V there), and n.
+    #[inline(always)]
+    fn costs(&mut self, l: usize, lp: &LongPoint, n: f64, v: f64, wv_dt: f64, wn_dt: f64) {
+        self.band[l] = self.band[l].max((lp.band_lo - n).max(n - lp.band_hi));
+        let dv = (v - lp.v_rl) * lp.inv_v_rl;
+        self.jv[l] += wv_dt * dv * dv;
+        let dn = lp.n_rl - n;
+        self.jn[l] += wn_dt * dn * dn;
+        self.n[l] = n;
     }
 
     /// Lane `l`'s kinematics.
@@ -391,5 +422,59 @@ impl Lanes {
             ax: self.ax[l],
             ay: self.ay[l],
         }
+    }
+}
+
+/// Whether |κ| = |(y · (1 / V)) / V²| (a_y's numerator `y`) may exceed `kappa`, the lane's
+/// maximum so far. False only where |y| ≤ b = κ V² V (1 − 1e-12) (three roundings), with b in
+/// [1e-200, 1e200] and V² ≤ 1e40: then the exact quotient is at most κ (1 − 1e-12)(1 + 2⁻⁵³)³,
+/// the three roundings of |κ| (no overflow, and an underflow's absolute error far below
+/// κ · 1e-12 in that range) cannot lift it above κ, a representable number, and the maximum
+/// stays κ bit for bit. NaN compares false, so such a lane is computed.
+#[inline(always)]
+fn may_raise(kappa: f64, y: f64, v2: f64, v: f64) -> bool {
+    let bound = kappa * v2 * v * (1.0 - 1e-12);
+    !((1e-200..=1e200).contains(&bound) && v2 <= 1e40 && y.abs() <= bound)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::may_raise;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Where `may_raise` says no, the curvature update keeps the maximum bit for bit: κ at
+        /// and around the lane's own |κ| (within ±1e-11, where the margin decides), over the
+        /// whole range of speeds and numerators (subnormal ones included).
+        #[test]
+        fn a_skipped_curvature_update_changes_nothing(
+            lv2 in -18.0f64..41.0,
+            ly in -320.0f64..300.0,
+            sign in prop::bool::ANY,
+            rel in -1e-11f64..1e-11,
+            far in prop::bool::ANY,
+            scale in 0.0f64..4.0,
+        ) {
+            let v2 = 10f64.powf(lv2).max(1e-18);
+            let v = v2.sqrt();
+            let y = if sign { -1.0 } else { 1.0 } * 10f64.powf(ly);
+            let exact = ((y * (1.0 / v)) / v2).abs();
+            let kappa = if far { exact * scale } else { exact * (1.0 + rel) };
+            prop_assume!(kappa.is_finite());
+            if !may_raise(kappa, y, v2, v) {
+                prop_assert_eq!(kappa.max(exact).to_bits(), kappa.to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn typical_lanes_skip_below_their_maximum_and_not_above() {
+        // V = 80 m/s, |κ| = 0.005 1/m: y = κ V³.
+        let (v, k) = (80.0f64, 0.005);
+        let y = k * v * v * v;
+        assert!(!may_raise(0.01, y, v * v, v));
+        assert!(may_raise(0.004, y, v * v, v));
+        assert!(may_raise(0.0, y, v * v, v));
+        assert!(may_raise(0.01, f64::NAN, v * v, v));
     }
 }

@@ -52,15 +52,11 @@ pub(super) fn fast_kinematics(
     oz: f64,
     doz: f64,
 ) -> Fast {
-    let q = 1.0 - n * oz;
-    let qsd = q * sd;
-    let v2 = (qsd * qsd + nd * nd).max(1e-18);
-    let v = v2.sqrt();
+    let (q, qsd, v2, v) = speed_terms(sd, n, nd, oz);
     let iv = 1.0 / v;
     let w = doz * sd * n + oz * nd;
     let ax = (sd * sdd * q * q - sd * sd * q * w + nd * ndd) * iv;
-    let ay =
-        (sd * nd * (w + oz * nd) - sdd * nd * q + sd * sd * sd * oz * q * q + sd * ndd * q) * iv;
+    let ay = lateral_numerator(sd, sdd, nd, ndd, oz, q, w) * iv;
     Fast {
         q,
         v2,
@@ -70,4 +66,27 @@ pub(super) fn fast_kinematics(
         ax,
         ay,
     }
+}
+
+/// `q = 1 − nΩ_z`, `q ṡ`, V² (at least 1e-18) and V of [`fast_kinematics`].
+#[inline(always)]
+pub(super) fn speed_terms(sd: f64, n: f64, nd: f64, oz: f64) -> (f64, f64, f64, f64) {
+    let q = 1.0 - n * oz;
+    let qsd = q * sd;
+    let v2 = (qsd * qsd + nd * nd).max(1e-18);
+    (q, qsd, v2, v2.sqrt())
+}
+
+/// `a_y · V` of [`fast_kinematics`] (`w = Ω′_z ṡ n + Ω_z ṅ`): a_y is this times `1 / V`.
+#[inline(always)]
+pub(super) fn lateral_numerator(
+    sd: f64,
+    sdd: f64,
+    nd: f64,
+    ndd: f64,
+    oz: f64,
+    q: f64,
+    w: f64,
+) -> f64 {
+    sd * nd * (w + oz * nd) - sdd * nd * q + sd * sd * sd * oz * q * q + sd * ndd * q
 }

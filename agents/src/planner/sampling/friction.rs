@@ -236,7 +236,7 @@ impl Planner {
         let mut u_peak: f64 = 0.0;
         for j in 0..nt {
             let p = self.point(i, j, &poly, relative);
-            let tr = &self.samples[i * nt + j];
+            let tr = &self.track.sample(self.long[i * nt + j].s_wrapped);
             let (axt, ayt, g) = if cfg.friction_2d {
                 (p.ax, p.ay, G)
             } else {

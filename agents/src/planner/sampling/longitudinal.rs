@@ -1,7 +1,6 @@
 //! Steps 0–2: the time grid, the racing-line window s_rl(t) and the longitudinal profiles (one
 //! per end speed), each sampled at the planner's times with the track and the racing line there.
 
-use griprace_env_core::track::TrackSample;
 use griprace_env_core::vehicle::G;
 
 use crate::planner::poly::Quartic;
@@ -44,7 +43,7 @@ impl Planner {
         }
     }
 
-    /// Step 2: the longitudinal profiles (into `long_polys`, `long` and `samples`), their end
+    /// Step 2: the longitudinal profiles (into `long_polys` and `long`), their end
     /// speeds evenly from `s_dot_min` to `v_end_factor · max(ṡ_0, ṡ_rl(T))` (capped by `v_max`),
     /// the last one the racing line's.
     pub(super) fn longitudinal_profiles(
@@ -87,7 +86,9 @@ impl Planner {
         let nt = self.cfg.num_samples;
         let gravity = !self.cfg.friction_2d;
         for j in i * nt..(i + 1) * nt {
-            let tr = &self.samples[j];
+            // The track where the profile point was sampled (the same sample: `s_wrapped` is
+            // already wrapped).
+            let tr = &self.track.sample(self.long[j].s_wrapped);
             if gravity {
                 let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
                 self.long[j].grav = [-G * sm, G * cm * sp, G * sm, G * cm * cp];
@@ -136,8 +137,7 @@ impl Planner {
         }
     }
 
-    /// Profile `i` (quartic `poly`) at the planner's times, into its slots of `long` and
-    /// `samples`.
+    /// Profile `i` (quartic `poly`) at the planner's times, into its slots of `long`.
     fn sample_profile(&mut self, i: usize, poly: &Quartic, cycle: &Cycle) {
         let nt = self.cfg.num_samples;
         for j in 0..nt {
@@ -149,16 +149,14 @@ impl Planner {
             } else {
                 self.line.s_at_time(cycle.t0 + x).max(cycle.s0)
             };
-            let (lp, tr) = self.profile_point(s, v, a, cycle);
-            self.long[i * nt + j] = lp;
-            self.samples[i * nt + j] = tr;
+            self.long[i * nt + j] = self.profile_point(s, v, a, cycle);
         }
     }
 
     /// The profile point at arc length `s` where the quartic's rate is `v` and its derivative
-    /// `a` (ṡ and s̈, or, for relative profiles, τ̇ and τ̈), and the track there.
+    /// `a` (ṡ and s̈, or, for relative profiles, τ̇ and τ̈), with the track there.
     #[inline]
-    fn profile_point(&self, s: f64, v: f64, a: f64, cycle: &Cycle) -> (LongPoint, TrackSample) {
+    fn profile_point(&self, s: f64, v: f64, a: f64, cycle: &Cycle) -> LongPoint {
         let half_w = cycle.half_w;
         let sw = self.track.wrap_s(s);
         let tr = self.track.sample(sw);
@@ -168,7 +166,7 @@ impl Planner {
         } else {
             (v, a)
         };
-        let lp = LongPoint {
+        LongPoint {
             s,
             s_dot: sd,
             s_ddot: sdd,
@@ -187,7 +185,6 @@ impl Planner {
             band_hi: tr.w_left - half_w,
             grav: [0.0; 4],
             row: 0,
-        };
-        (lp, tr)
+        }
     }
 }

@@ -25,7 +25,7 @@
 
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::GgLookup;
-use griprace_env_core::track::{Track, TrackSample};
+use griprace_env_core::track::Track;
 
 use super::poly::{Quartic, Quintic};
 use super::racing_line::RacingLine;
@@ -162,7 +162,6 @@ pub struct Planner {
     times: Vec<f64>,
     rl_t: Vec<(f64, f64, f64)>,
     long: Vec<LongPoint>,
-    samples: Vec<TrackSample>,
     long_polys: Vec<(Quartic, bool)>,
     /// Per profile: whether its points' `grav` and `row` are filled this cycle.
     friction_ready: Vec<bool>,
@@ -245,7 +244,6 @@ impl Planner {
             times: Vec::new(),
             rl_t: Vec::new(),
             long: Vec::new(),
-            samples: Vec::new(),
             long_polys: Vec::new(),
             friction_ready: Vec::new(),
             lat_polys: Vec::new(),
@@ -269,7 +267,6 @@ impl Planner {
         self.times.resize(nt, 0.0);
         self.rl_t.resize(nt, (0.0, 0.0, 0.0));
         self.long.resize(nl * nt, LongPoint::default());
-        self.samples.resize(nl * nt, self.track.sample(0.0));
         self.long_polys.resize(nl, (Quartic { c: [0.0; 5] }, false));
         self.friction_ready.resize(nl, false);
         self.lat_polys

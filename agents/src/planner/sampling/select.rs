@@ -41,27 +41,36 @@ impl Planner {
         ];
         self.valid[..nc].fill(true);
         let deferred = self.grip_deferred();
+        // Valid candidates after the checks so far.
+        let mut count = nc;
         for (q, &(on, limit)) in checks.iter().enumerate() {
             if q == 2 && !deferred {
                 self.complete_friction(nc, grip, early);
             }
-            let passed = !on
-                || match q {
+            if on {
+                let passed;
+                (passed, count) = match q {
                     0 => self.apply_check(nc, measure::<0>, limit),
                     1 => self.apply_check(nc, measure::<1>, limit),
                     2 => self.apply_check(nc, measure::<2>, limit),
                     _ => self.apply_check(nc, measure::<3>, limit),
                 };
-            last.fallback |= !passed;
-            last.valid[q] = self.valid[..nc].iter().filter(|v| **v).count();
+                last.fallback |= !passed;
+            }
+            last.valid[q] = count;
         }
     }
 
     /// One soft check: drops the valid candidates whose `measure` exceeds `limit`; if none is
     /// within it, keeps only the one of the smallest measure (the first of equals) and returns
-    /// false.
+    /// false. Also returns how many stay valid.
     #[inline(always)]
-    fn apply_check(&mut self, nc: usize, measure: impl Fn(&CandStat) -> f64, limit: f64) -> bool {
+    fn apply_check(
+        &mut self,
+        nc: usize,
+        measure: impl Fn(&CandStat) -> f64,
+        limit: f64,
+    ) -> (bool, usize) {
         let mut any = false;
         let mut best = (f64::INFINITY, usize::MAX);
         for c in 0..nc {
@@ -72,22 +81,22 @@ impl Planner {
             if m < best.0 || best.1 == usize::MAX {
                 best = (m, c);
             }
-            if m <= limit {
-                any = true;
-            }
+            any |= m <= limit;
         }
         if any {
-            for c in 0..nc {
-                if self.valid[c] && measure(&self.stats[c]) > limit {
-                    self.valid[c] = false;
-                }
+            let mut count = 0;
+            for (v, st) in self.valid[..nc].iter_mut().zip(&self.stats) {
+                // Dropped only where the measure exceeds the limit (a NaN measure stays valid).
+                *v &= measure(st).partial_cmp(&limit) != Some(std::cmp::Ordering::Greater);
+                count += usize::from(*v);
             }
+            (true, count)
         } else {
             for c in 0..nc {
                 self.valid[c] = c == best.1;
             }
+            (false, usize::from(best.1 != usize::MAX))
         }
-        any
     }
 
     /// Whether the grip cost is left to [`Self::choose_bounded`]: the soft cost without a
@@ -217,14 +226,13 @@ impl Planner {
     pub(super) fn point(&self, i: usize, j: usize, poly: &Quintic, relative: bool) -> TrajPoint {
         let nt = self.cfg.num_samples;
         let lp = &self.long[i * nt + j];
-        let tr = &self.samples[i * nt + j];
         let [mut n, mut nd, mut ndd, _] = poly.eval(self.times[j]);
         if relative {
             n += lp.n_rl;
             nd += lp.n_dot_rl;
             ndd += lp.n_ddot_rl;
         }
-        let k = frenet_to_velocity(lp.s_dot, lp.s_ddot, n, nd, ndd, tr.omega_z, tr.domega_z);
+        let k = frenet_to_velocity(lp.s_dot, lp.s_ddot, n, nd, ndd, lp.omega_z, lp.domega_z);
         TrajPoint {
             t: self.times[j],
             s: lp.s,

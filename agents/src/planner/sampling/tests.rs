@@ -134,7 +134,7 @@ fn fused_pass_matches_per_candidate_evaluation() {
                 for j in 0..nt {
                     let q = p.point(i, j, &poly, relative);
                     let lp = &p.long[i * nt + j];
-                    let tr = &p.samples[i * nt + j];
+                    let tr = &track.sample(lp.s_wrapped);
                     kappa = kappa.max(q.kappa.abs());
                     let hw = 0.5 * 1.93 + cfg.safety_distance;
                     band = band.max((tr.w_right + hw - q.n).max(q.n - (tr.w_left - hw)));
