@@ -760,13 +760,21 @@ fn predict(lo: &Ray, prev: Option<&Ray>, rho: f64) -> [f64; NX] {
 }
 
 /// Velocity-frame (a_x, a_y) of every converged ray of one (V, g̃) pair and the number of
-/// failed rays.
-fn solve_pair(car: &Car, vv: f64, g: f64, opts: &GenerateOptions) -> (Vec<(f64, f64)>, usize) {
+/// failed rays; an interrupt stops it between rays.
+fn solve_pair(
+    car: &Car,
+    vv: f64,
+    g: f64,
+    opts: &GenerateOptions,
+) -> Result<(Vec<(f64, f64)>, usize)> {
     let angles = linspace(-FRAC_PI_2, FRAC_PI_2, opts.n_half);
     let mut pts = Vec::with_capacity(angles.len());
     let mut failed = 0;
     let mut prev: Option<Ray> = None;
     for &al in &angles {
+        // Once per ray: a pair takes up to a second on a loaded machine, too long to wait for
+        // an interrupt.
+        crate::cancel::check("the g-g-g-v generation")?;
         match car.solve_ray(vv, g, al, prev, opts.tol) {
             Some(r) => {
                 let (ax, ay) = (r.rho * al.sin(), r.rho * al.cos());
@@ -781,7 +789,7 @@ fn solve_pair(car: &Car, vv: f64, g: f64, opts: &GenerateOptions) -> (Vec<(f64, 
             }
         }
     }
-    (pts, failed)
+    Ok((pts, failed))
 }
 
 /// Mirrors the half diagram and resamples a_x, a_y onto `alpha` (periodic linear
@@ -841,8 +849,7 @@ pub fn generate(params: &VehicleParams, opts: &GenerateOptions) -> Result<Genera
         pairs
             .par_iter()
             .map(|&(v, g)| {
-                crate::cancel::check("the g-g-g-v generation")?;
-                let (pts, failed) = solve_pair(&car, v, g, opts);
+                let (pts, failed) = solve_pair(&car, v, g, opts)?;
                 if pts.len() < 3 {
                     return Err(Error::invalid(format!(
                         "g-g-g-v generation failed at V = {v}, g̃ = {g}: only {} of {} rays \
