@@ -157,6 +157,35 @@ def test_make_and_check_env():
     env.close()
 
 
+def test_normalised_observation_is_bounded_and_passes_check_env():
+    env = gymnasium.make(ENV_ID, n_cars=2, obs={"normalize": True})
+    raw = gymnasium.make(ENV_ID, n_cars=2)
+    inner, raw_inner = env.unwrapped, raw.unwrapped
+    assert isinstance(inner, GripRaceEnv) and isinstance(raw_inner, GripRaceEnv)
+    space, raw_space = env.observation_space, raw.observation_space
+    assert isinstance(space, gymnasium.spaces.Box)
+    assert isinstance(raw_space, gymnasium.spaces.Box)
+    assert (space.low == -10).all() and (space.high == 10).all()
+    assert (raw_space.high == 1e6).all()
+    scales = np.asarray(inner.obs_scales, dtype=np.float32)
+    assert scales.shape == space.shape and (scales > 0).all()
+    assert raw_inner.obs_scales == [1.0] * raw_space.shape[0]
+    assert scales[inner.obs_names.index("ego.speed")] == 100.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(inner, skip_render_check=True)
+    # The same race: every float is the raw one over its scale.
+    o, _ = env.reset(seed=4)
+    r, _ = raw.reset(seed=4)
+    for _ in range(20):
+        o, *_ = env.step(np.array([0.0, 0.4], dtype=np.float32))
+        r, *_ = raw.step(np.array([0.0, 0.4], dtype=np.float32))
+    np.testing.assert_array_equal(o, np.clip(r / scales, -10, 10))
+    assert np.abs(o).max() <= 1.0
+    env.close()
+    raw.close()
+
+
 def test_check_env_with_render_modes(monkeypatch):
     pytest.importorskip("pygame")
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")

@@ -11,7 +11,7 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use griprace_agents::env::{ActionMode, EnvConfig, OBS_BOUND, RaceEnv, RaceEnvBatch, StepOutcome};
+use griprace_agents::env::{ActionMode, EnvConfig, RaceEnv, RaceEnvBatch, StepOutcome};
 
 /// The config name of an action mode.
 fn mode_name(m: ActionMode) -> String {
@@ -338,16 +338,22 @@ impl PyRaceEnv {
         to_json(self.env.config())
     }
 
-    /// Lower bound of every observation float.
+    /// Lower bound of every observation float (−10 with `obs.normalize`, else −1e6).
     #[getter]
     fn obs_low(&self) -> f32 {
-        -OBS_BOUND
+        -self.env.obs_bound()
     }
 
-    /// Upper bound of every observation float.
+    /// Upper bound of every observation float (10 with `obs.normalize`, else 1e6).
     #[getter]
     fn obs_high(&self) -> f32 {
-        OBS_BOUND
+        self.env.obs_bound()
+    }
+
+    /// The scale each observation float is divided by (all 1 without `obs.normalize`).
+    #[getter]
+    fn obs_scales(&self) -> Vec<f64> {
+        self.env.obs_scales()
     }
 
     /// Resets; returns the observations (n_controlled × obs_dim, float32).
@@ -534,16 +540,22 @@ impl PyRaceEnvBatch {
         to_json(self.batch.env(0).config())
     }
 
-    /// Lower bound of every observation float.
+    /// Lower bound of every observation float (−10 with `obs.normalize`, else −1e6).
     #[getter]
     fn obs_low(&self) -> f32 {
-        -OBS_BOUND
+        -self.batch.env(0).obs_bound()
     }
 
-    /// Upper bound of every observation float.
+    /// Upper bound of every observation float (10 with `obs.normalize`, else 1e6).
     #[getter]
     fn obs_high(&self) -> f32 {
-        OBS_BOUND
+        self.batch.env(0).obs_bound()
+    }
+
+    /// The scale each observation float is divided by (all 1 without `obs.normalize`).
+    #[getter]
+    fn obs_scales(&self) -> Vec<f64> {
+        self.batch.env(0).obs_scales()
     }
 
     /// Resets every env (env k with seed + k); returns (num_envs × obs_dim) float32.

@@ -71,6 +71,11 @@ pub struct ObsOptions {
     pub opponents: usize,
     /// Range of the opponent slots [m] (default 100).
     pub opponent_range: f64,
+    /// Divide every float by its documented scale (the track's length and half width, the
+    /// look-ahead's reach, the opponent range, or a fixed unit scale) and clip into ±10: the
+    /// observation space is then Box(-10, 10) with typical values within ±1 (default false:
+    /// the raw units, Box(-1e6, 1e6)).
+    pub normalize: bool,
 }
 
 impl Default for ObsOptions {
@@ -81,6 +86,7 @@ impl Default for ObsOptions {
             lateral_offsets: vec![-4.0, 0.0, 4.0],
             opponents: 2,
             opponent_range: 100.0,
+            normalize: false,
         }
     }
 }

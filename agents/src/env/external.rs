@@ -5,11 +5,12 @@
 
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::race_loop::{Driver, DriverView, ModelKind};
+use griprace_env_core::track::Track;
 use griprace_env_core::world::Command;
 
 use super::action::{ActionDecoder, ActionMode, Decoded};
 use super::config::ObsOptions;
-use super::{clip_obs, obs_layout};
+use super::{ObsFinish, obs_layout};
 use crate::driver::PlannerAgent;
 use griprace_env_core::world::obs::ObsLayout;
 
@@ -45,6 +46,7 @@ pub struct ExternalDriver {
     name: String,
     policy: ActionFn,
     layout: ObsLayout,
+    finish: ObsFinish,
     names: Vec<String>,
     obs: Vec<f32>,
     decoder: ActionDecoder,
@@ -69,7 +71,8 @@ impl std::fmt::Debug for ExternalDriver {
 impl ExternalDriver {
     /// A driver `name` calling `policy` every `period` seconds (at least one world step: it is
     /// called at the first step at least `period` after the last call) with the observation of
-    /// `obs` (and the ground-truth block when `privileged`: the loop must be privileged too).
+    /// `obs` (and the ground-truth block when `privileged`: the loop must be privileged too) on
+    /// `track` (the normalised observation's scales).
     /// `target` mode needs the car's own `planner`. Errors: a period outside (0, 10] s, an
     /// action mode that does not fit `model`, `target` without a planner.
     #[allow(clippy::too_many_arguments)]
@@ -78,6 +81,7 @@ impl ExternalDriver {
         policy: ActionFn,
         obs: &ObsOptions,
         privileged: bool,
+        track: &Track,
         decoder: ActionDecoder,
         model: ModelKind,
         period: f64,
@@ -105,7 +109,9 @@ impl ExternalDriver {
             _ => {}
         }
         let (layout, names) = obs_layout(obs, privileged)?;
+        let finish = ObsFinish::new(&layout, privileged, obs.normalize, track);
         Ok(ExternalDriver {
+            finish,
             name: name.to_string(),
             policy,
             obs: vec![0.0; names.len()],
@@ -151,7 +157,7 @@ impl Driver for ExternalDriver {
         };
         if due {
             view.observe(&self.layout, &mut self.obs)?;
-            clip_obs(&mut self.obs);
+            self.finish.apply(&mut self.obs);
             let sig = view.signals();
             let info = DriverInfo {
                 car: view.car(),

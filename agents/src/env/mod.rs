@@ -28,6 +28,7 @@ use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
 use griprace_env_core::gripmap::{GripMap, RefLine};
 use griprace_env_core::race_loop::{Driver, DriverView, Held, RaceLoop};
+use griprace_env_core::track::Track;
 use griprace_env_core::vehicle::VehicleParams;
 use griprace_env_core::world::obs::{GROUND_TRUTH_NAMES, ObsConfig, ObsLayout, Spacing};
 use griprace_env_core::world::start::StartConfig;
@@ -66,6 +67,65 @@ pub fn clip_obs(row: &mut [f32]) {
         } else {
             x.clamp(-OBS_BOUND, OBS_BOUND)
         };
+    }
+}
+
+/// Bound of the normalised observation's floats (`obs.normalize`).
+pub const NORM_BOUND: f32 = 10.0;
+
+/// How an observation row is finished after the world wrote it: clipped into ±[`OBS_BOUND`]
+/// (raw units), or, with `obs.normalize`, divided by every float's scale
+/// ([`ObsLayout::scales`]; the ground-truth block's are 1) and clipped into ±[`NORM_BOUND`].
+/// NaN becomes 0 either way.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObsFinish {
+    scales: Option<Vec<f32>>,
+}
+
+impl ObsFinish {
+    /// The finish of `layout` (plus the ground-truth block when `privileged`) on `track`.
+    pub fn new(layout: &ObsLayout, privileged: bool, normalize: bool, track: &Track) -> ObsFinish {
+        let scales = normalize.then(|| {
+            let mut v = layout.scales(track.length(), track.max_half_width().max(1e-3));
+            if privileged {
+                v.extend(GROUND_TRUTH_NAMES.iter().map(|_| 1.0));
+            }
+            v.into_iter().map(|x| x as f32).collect()
+        });
+        ObsFinish { scales }
+    }
+
+    /// Finishes one row (its length that of the layout's names).
+    pub fn apply(&self, row: &mut [f32]) {
+        match &self.scales {
+            None => clip_obs(row),
+            Some(sc) => {
+                for (x, &k) in row.iter_mut().zip(sc) {
+                    *x = if x.is_nan() {
+                        0.0
+                    } else {
+                        (*x / k).clamp(-NORM_BOUND, NORM_BOUND)
+                    };
+                }
+            }
+        }
+    }
+
+    /// The bound of every float: [`NORM_BOUND`] when normalised, else [`OBS_BOUND`].
+    pub fn bound(&self) -> f32 {
+        if self.scales.is_some() {
+            NORM_BOUND
+        } else {
+            OBS_BOUND
+        }
+    }
+
+    /// The scale of every float (all 1 in raw units).
+    pub fn scales(&self, len: usize) -> Vec<f64> {
+        match &self.scales {
+            Some(sc) => sc.iter().map(|&x| f64::from(x)).collect(),
+            None => vec![1.0; len],
+        }
     }
 }
 
@@ -116,6 +176,7 @@ pub struct RaceEnv {
     cfg: EnvConfig,
     world: World,
     layout: ObsLayout,
+    finish: ObsFinish,
     names: Vec<String>,
     n_controlled: usize,
     substeps: usize,
@@ -202,6 +263,7 @@ impl RaceEnv {
             .collect();
         let world = World::new(track.clone(), truth, Arc::new(gg.clone()), wcfg, cars)?;
         let (layout, names) = obs_layout(&cfg.obs, cfg.privileged)?;
+        let finish = ObsFinish::new(&layout, cfg.privileged, cfg.obs.normalize, &track);
         let acfg = AgentConfig {
             period: cfg.opponent_period,
             ..AgentConfig::default()
@@ -228,6 +290,7 @@ impl RaceEnv {
         Ok(RaceEnv {
             world,
             layout,
+            finish,
             names,
             n_controlled,
             substeps,
@@ -295,6 +358,17 @@ impl RaceEnv {
         2
     }
 
+    /// The bound of every observation float (the space is Box(−bound, bound)): 10 with
+    /// `obs.normalize`, else 1e6.
+    pub fn obs_bound(&self) -> f32 {
+        self.finish.bound()
+    }
+
+    /// The scale every observation float is divided by (all 1 without `obs.normalize`).
+    pub fn obs_scales(&self) -> Vec<f64> {
+        self.finish.scales(self.names.len())
+    }
+
     /// The observation's names, in order.
     pub fn obs_names(&self) -> &[String] {
         &self.names
@@ -355,7 +429,7 @@ impl RaceEnv {
             if self.cfg.privileged {
                 self.world.ground_truth(i, &mut row[base..])?;
             }
-            clip_obs(row);
+            self.finish.apply(row);
         }
         Ok(())
     }

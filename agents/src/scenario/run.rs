@@ -242,6 +242,7 @@ impl Prepared {
             policy,
             &o.obs,
             o.privileged,
+            world.track(),
             decoder,
             c.model,
             period,

@@ -199,3 +199,41 @@ fn batch_equals_single_envs_with_autoreset() {
     }
     assert!(resets >= n, "{resets} autoresets");
 }
+
+#[test]
+fn normalised_observation_is_the_raw_one_over_its_scales() {
+    let raw_cfg = EnvConfig {
+        privileged: true,
+        ..EnvConfig::default()
+    };
+    let mut norm_cfg = raw_cfg.clone();
+    norm_cfg.obs.normalize = true;
+    let mut raw = RaceEnv::new(raw_cfg, 1).unwrap();
+    let mut norm = RaceEnv::new(norm_cfg, 1).unwrap();
+    assert_eq!((raw.obs_bound(), norm.obs_bound()), (1e6, 10.0));
+    assert!(raw.obs_scales().iter().all(|&k| k == 1.0));
+    let scales = norm.obs_scales();
+    assert_eq!(scales.len(), norm.obs_dim());
+    assert!(scales.iter().all(|&k| k.is_finite() && k > 0.0));
+    let at = |name: &str| scales[norm.obs_names().iter().position(|n| n == name).unwrap()];
+    let track = norm.world().track();
+    assert_eq!(at("ego.s"), f64::from(track.length() as f32));
+    assert_eq!(at("ego.n"), f64::from(track.max_half_width() as f32));
+    assert_eq!(at("ego.speed"), 100.0);
+    assert_eq!(at("look10.ds"), 100.0);
+    assert_eq!(at("opp1.ds"), 100.0);
+    assert_eq!(at("truth.theta_true"), 1.0);
+    // The same race (the same seed, the same actions): each float is the raw one divided by
+    // its scale, bit for bit, and a racing car's lie within ±1 except where a scale says rare.
+    let (o_raw, _) = run(&mut raw, 60, |_| [0.02, 0.4]);
+    let (o_norm, _) = run(&mut norm, 60, |_| [0.02, 0.4]);
+    for (k, ((&r, &n), &sc)) in o_raw.iter().zip(&o_norm).zip(&scales).enumerate() {
+        assert_eq!(
+            n.to_bits(),
+            (r / sc as f32).clamp(-10.0, 10.0).to_bits(),
+            "{}",
+            norm.obs_names()[k]
+        );
+        assert!(n.abs() <= 1.0, "{} = {n}", norm.obs_names()[k]);
+    }
+}

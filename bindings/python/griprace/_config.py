@@ -174,6 +174,11 @@ class ObsOptions(TypedDict, total=False):
     lateral_offsets: list[float]
     #: Look-ahead points. Default: ``10``.
     lookahead: int
+    #: Divide every float by its documented scale (the track's length and half width, the
+    #: look-ahead's reach, the opponent range, or a fixed unit scale) and clip into ±10: the
+    #: observation space is then Box(-10, 10) with typical values within ±1 (default false: the raw
+    #: units, Box(-1e6, 1e6)). Default: ``False``.
+    normalize: bool
     #: Range of the opponent slots [m]. Default: ``100.0``.
     opponent_range: float
     #: Opponent slots. Default: ``2``.

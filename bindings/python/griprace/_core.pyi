@@ -440,7 +440,10 @@ class RaceEnvCore:
         """Lower bound of every observation float (finite; values are clipped into it)."""
     @property
     def obs_high(self) -> float:
-        """Upper bound of every observation float (finite)."""
+        """Upper bound of every observation float (finite: 10 with ``obs.normalize``, else 1e6)."""
+    @property
+    def obs_scales(self) -> list[float]:
+        """The scale each observation float is divided by (all 1 without ``obs.normalize``)."""
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Restarts the race; ``seed`` None: the config's ``seed`` on the first reset, the
         core's random stream afterwards. Returns the observations ``(n_controlled, obs_dim)``."""
@@ -518,6 +521,9 @@ class RaceEnvBatchCore:
     @property
     def obs_high(self) -> float:
         """Upper bound of every observation float."""
+    @property
+    def obs_scales(self) -> list[float]:
+        """The scale each observation float is divided by (all 1 without ``obs.normalize``)."""
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Resets every env (env ``k`` with ``seed + k``; None: each env's own next seed).
         Returns ``(num_envs, obs_dim)`` float32."""

@@ -44,7 +44,10 @@ look-ahead points spaced ``spacing`` metres ahead (``look{k}.ds``, ``.curvature`
 ``opponent_range`` metres of arc length (``opp{j}.present``, ``.ds``, ``.dn``, ``.dv``,
 ``.dheading``). With ``privileged=True`` the ground truth follows (``truth.theta_true``,
 ``truth.utilisation_true`` …): the true θ is never in the observation otherwise. Every value is
-clipped into the finite bounds of the observation space (±1e6).
+clipped into the finite bounds of the observation space (±1e6). With ``obs={"normalize": True}``
+every value is divided by its scale (:attr:`GripRaceEnv.obs_scales`: the track's length and
+width, 100 m/s, 20 m/s², …; docs/env.md lists them) and clipped into ±10, typical values within
+±1.
 
 Actions
 =======
@@ -156,13 +159,20 @@ defaults. ``terminate_on_spin`` (true), ``terminate_on_contact`` (false) and
 
 Observation. ``obs`` is a dict: ``lookahead`` points (10) spaced ``spacing`` metres (10.0)
 with the believed θ at each of ``lateral_offsets`` ([-4, 0, 4] m), and ``opponents`` slots (2)
-for cars within ``opponent_range`` metres (100.0). ``privileged`` (false) appends the ground
-truth (true θ, true utilisation, …), for teachers, critics and baselines.
+for cars within ``opponent_range`` metres (100.0); ``normalize`` (false) divides every float by
+its scale (see Observations). ``privileged`` (false) appends the ground truth (true θ, true
+utilisation, …), for teachers, critics and baselines.
 
 ``seed`` (0) is the seed of the first unseeded reset.
 
 Two keywords are not core options: ``render_mode`` and the frame size ``render_width`` ×
 ``render_height`` (600 × 450).
+
+Version History
+===============
+
+* v0: the environment as first released. Later additions leave its default behaviour as it
+  was: the normalised observation (``obs={"normalize": True}``, off by default).
 """
 
 from __future__ import annotations
@@ -398,6 +408,12 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
     def obs_names(self) -> list[str]:
         """Names of the observation's floats, in order."""
         return list(self._obs_names)
+
+    @property
+    def obs_scales(self) -> list[float]:
+        """The scale each observation float is divided by, in :attr:`obs_names`' order (all 1
+        in raw units; see ``obs.normalize`` in docs/env.md)."""
+        return list(self.core.obs_scales)
 
     @property
     def config(self) -> dict[str, Any]:

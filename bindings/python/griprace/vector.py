@@ -120,6 +120,12 @@ class GripRaceVecEnv(VectorEnv[BatchObs, BatchAct, np.ndarray]):
         return list(self.core.obs_names)
 
     @property
+    def obs_scales(self) -> list[float]:
+        """The scale each observation float is divided by, in :attr:`obs_names`' order (all 1
+        in raw units; see ``obs.normalize`` in docs/env.md)."""
+        return list(self.core.obs_scales)
+
+    @property
     def config(self) -> dict[str, Any]:
         """The full resolved configuration."""
         cfg: dict[str, Any] = json.loads(self.core.config_json)

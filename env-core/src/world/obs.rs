@@ -180,6 +180,96 @@ pub const GROUND_TRUTH_NAMES: [&str; 9] = [
     "active",
 ];
 
+/// What a float of the observation is divided by in the normalised observation: a fixed
+/// scale, or one of the track's or the layout's own lengths (see [`ObsLayout::scales`]). The
+/// scales are typical magnitudes, so that the values of a car racing normally lie within ±1 and
+/// rare ones (a spin's slip angle, a hairpin's curvature) within a few units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scale {
+    /// A fixed scale in the field's own unit.
+    Fixed(f64),
+    /// The track's length [m].
+    TrackLength,
+    /// The track's largest half width [m] (lateral offsets).
+    HalfWidth,
+    /// Twice that, the widest track's width [m] (distances to the edges).
+    Width,
+    /// The look-ahead's reach, `lookahead × spacing` [m] (distance-spaced look-ahead; the time
+    /// spacing's reach at 100 m/s).
+    Reach,
+    /// The opponent range [m].
+    OpponentRange,
+}
+
+/// Speeds [m/s], accelerations [m/s²], angles [rad], rates [rad/s], curvatures [1/m] and
+/// bankings [rad] are divided by these in the normalised observation.
+pub mod scales {
+    /// Speeds and velocity components [m/s].
+    pub const SPEED: f64 = 100.0;
+    /// Speed differences to an opponent [m/s].
+    pub const SPEED_DIFFERENCE: f64 = 20.0;
+    /// Accelerations [m/s²] (about 2 g).
+    pub const ACCELERATION: f64 = 20.0;
+    /// Curvature Ω_z [1/m] (a 50 m radius).
+    pub const CURVATURE: f64 = 0.02;
+    /// Banking φ [rad] (20°).
+    pub const BANKING: f64 = 0.35;
+    /// Headings, slip and heading differences [rad].
+    pub const ANGLE: f64 = 1.0;
+    /// Yaw rate [rad/s].
+    pub const YAW_RATE: f64 = 1.0;
+}
+
+/// The [`Scale`] of every ego float, in [`EGO_NAMES`]' order.
+pub const EGO_SCALES: [Scale; 23] = {
+    use Scale::*;
+    use scales::*;
+    [
+        Fixed(1.0),          // progress
+        TrackLength,         // s
+        HalfWidth,           // n
+        Fixed(ANGLE),        // heading
+        Fixed(SPEED),        // v_t
+        Fixed(SPEED),        // v_n
+        Fixed(SPEED),        // speed
+        Fixed(SPEED),        // vx
+        Fixed(SPEED),        // vy
+        Fixed(YAW_RATE),     // yaw_rate
+        Fixed(ANGLE),        // beta
+        Fixed(ACCELERATION), // ax
+        Fixed(ACCELERATION), // ay
+        Fixed(ACCELERATION), // ax_tilde
+        Fixed(ACCELERATION), // ay_tilde
+        Fixed(ACCELERATION), // g_tilde
+        Width,               // dist_left
+        Width,               // dist_right
+        Fixed(CURVATURE),    // curvature
+        Fixed(BANKING),      // banking
+        Fixed(1.0),          // theta_belief
+        Fixed(1.0),          // utilisation_belief
+        Fixed(1.0),          // active
+    ]
+};
+
+/// The [`Scale`] of the look-ahead fields, in [`LOOKAHEAD_FIELDS`]' order (the belief θ
+/// entries after them: 1).
+pub const LOOKAHEAD_SCALES: [Scale; 5] = [
+    Scale::Reach,
+    Scale::Fixed(scales::CURVATURE),
+    Scale::Fixed(scales::BANKING),
+    Scale::Width,
+    Scale::Width,
+];
+
+/// The [`Scale`] of the opponent fields, in [`OPPONENT_FIELDS`]' order.
+pub const OPPONENT_SCALES: [Scale; 5] = [
+    Scale::Fixed(1.0),
+    Scale::OpponentRange,
+    Scale::HalfWidth,
+    Scale::Fixed(scales::SPEED_DIFFERENCE),
+    Scale::Fixed(scales::ANGLE),
+];
+
 /// A validated observation layout: the configuration plus the offsets of its blocks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObsLayout {
@@ -252,6 +342,33 @@ impl ObsLayout {
             for f in OPPONENT_FIELDS {
                 v.push(format!("opp{j}.{f}"));
             }
+        }
+        v
+    }
+
+    /// The normalising scale of every float, in order ([`EGO_SCALES`], [`LOOKAHEAD_SCALES`]
+    /// and 1 for the belief θ entries, [`OPPONENT_SCALES`]) on a track of `track_length` and
+    /// largest half width `half_width` [m] (both > 0). Every scale is finite and > 0.
+    pub fn scales(&self, track_length: f64, half_width: f64) -> Vec<f64> {
+        let reach = match self.cfg.spacing {
+            Spacing::Distance(d) => d,
+            Spacing::Time { seconds, .. } => seconds * scales::SPEED,
+        } * self.cfg.lookahead.max(1) as f64;
+        let value = |s: Scale| match s {
+            Scale::Fixed(x) => x,
+            Scale::TrackLength => track_length,
+            Scale::HalfWidth => half_width,
+            Scale::Width => 2.0 * half_width,
+            Scale::Reach => reach,
+            Scale::OpponentRange => self.cfg.opponent_range,
+        };
+        let mut v: Vec<f64> = EGO_SCALES.iter().map(|&s| value(s)).collect();
+        for _ in 0..self.cfg.lookahead {
+            v.extend(LOOKAHEAD_SCALES.iter().map(|&s| value(s)));
+            v.extend(self.cfg.lateral_offsets.iter().map(|_| 1.0));
+        }
+        for _ in 0..self.cfg.opponents {
+            v.extend(OPPONENT_SCALES.iter().map(|&s| value(s)));
         }
         v
     }
