@@ -413,17 +413,20 @@ def test_interrupt_stops_long_calls_running_in_other_threads():
     from griprace._core import interrupt
 
     caught: list[BaseException] = []
+    # Each run signals once it simulates: an interrupt before a long call starts is cleared by
+    # it (a loaded machine can take over a second to load and prepare the scenario).
+    simulating = [threading.Event() for _ in range(2)]
 
-    def long_run() -> None:
+    def long_run(k: int) -> None:
         try:
-            Scenario.from_toml(LONG_LVMS).run()
+            Scenario.from_toml(LONG_LVMS).run(sim_progress=lambda _n, _t: simulating[k].set())
         except BaseException as e:  # noqa: BLE001 - collected for the assertion
             caught.append(e)
 
-    threads = [threading.Thread(target=long_run) for _ in range(2)]
+    threads = [threading.Thread(target=long_run, args=(k,)) for k in range(2)]
     for t in threads:
         t.start()
-    time.sleep(1.0)
+    assert all(e.wait(timeout=120) for e in simulating), "the runs never started simulating"
     t0 = time.perf_counter()
     interrupt()
     for t in threads:
