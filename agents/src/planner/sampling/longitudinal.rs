@@ -1,6 +1,7 @@
 //! Steps 0–2: the time grid, the racing-line window s_rl(t) and the longitudinal profiles (one
 //! per end speed), each sampled at the planner's times with the track and the racing line there.
 
+use griprace_env_core::track::TrackSample;
 use griprace_env_core::vehicle::G;
 
 use crate::planner::poly::Quartic;
@@ -69,10 +70,7 @@ impl Planner {
             };
             let poly = self.longitudinal_poly(ego, cycle, sd_e);
             self.long_polys[i] = (poly, cycle.relative_long);
-            self.sample_profile(i, &poly, cycle);
-            if eager {
-                self.ensure_friction_terms(i, grip);
-            }
+            self.sample_profile(i, &poly, cycle, eager.then_some(grip));
         }
     }
 
@@ -88,15 +86,9 @@ impl Planner {
         for j in i * nt..(i + 1) * nt {
             // The track where the profile point was sampled (the same sample: `s_wrapped` is
             // already wrapped).
-            let tr = &self.track.sample(self.long[j].s_wrapped);
-            if gravity {
-                let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
-                self.long[j].grav = [-G * sm, G * cm * sp, G * sm, G * cm * cp];
-            }
-            self.long[j].row = match grip {
-                GripSource::Map(g) => g.row_offset(tr.s),
-                GripSource::Uniform(_) => 0,
-            };
+            let tr = self.track.sample(self.long[j].s_wrapped);
+            let lp = &mut self.long[j];
+            (lp.grav, lp.row) = friction_terms(&tr, grip, gravity, lp.grav);
         }
         self.friction_ready[i] = true;
     }
@@ -138,7 +130,15 @@ impl Planner {
     }
 
     /// Profile `i` (quartic `poly`) at the planner's times, into its slots of `long`.
-    fn sample_profile(&mut self, i: usize, poly: &Quartic, cycle: &Cycle) {
+    /// With `friction` (the eager friction test) its terms are filled at once, from the same
+    /// track samples.
+    fn sample_profile(
+        &mut self,
+        i: usize,
+        poly: &Quartic,
+        cycle: &Cycle,
+        friction: Option<&GripSource<'_>>,
+    ) {
         let nt = self.cfg.num_samples;
         for j in 0..nt {
             let [x, v, a, _] = poly.eval(self.times[j]);
@@ -149,14 +149,22 @@ impl Planner {
             } else {
                 self.line.s_at_time(cycle.t0 + x).max(cycle.s0)
             };
-            self.long[i * nt + j] = self.profile_point(s, v, a, cycle);
+            self.long[i * nt + j] = self.profile_point(s, v, a, cycle, friction);
         }
+        self.friction_ready[i] = friction.is_some();
     }
 
     /// The profile point at arc length `s` where the quartic's rate is `v` and its derivative
     /// `a` (ṡ and s̈, or, for relative profiles, τ̇ and τ̈), with the track there.
     #[inline]
-    fn profile_point(&self, s: f64, v: f64, a: f64, cycle: &Cycle) -> LongPoint {
+    fn profile_point(
+        &self,
+        s: f64,
+        v: f64,
+        a: f64,
+        cycle: &Cycle,
+        friction: Option<&GripSource<'_>>,
+    ) -> LongPoint {
         let half_w = cycle.half_w;
         let sw = self.track.wrap_s(s);
         let tr = self.track.sample(sw);
@@ -166,7 +174,7 @@ impl Planner {
         } else {
             (v, a)
         };
-        LongPoint {
+        let mut lp = LongPoint {
             s,
             s_dot: sd,
             s_ddot: sdd,
@@ -185,6 +193,32 @@ impl Planner {
             band_hi: tr.w_left - half_w,
             grav: [0.0; 4],
             row: 0,
+        };
+        if let Some(grip) = friction {
+            (lp.grav, lp.row) = friction_terms(&tr, grip, !self.cfg.friction_2d, lp.grav);
         }
+        lp
     }
+}
+
+/// Gravity's terms at `tr` (`LongPoint::grav`; `grav` kept without `gravity`, i.e. with
+/// `friction_2d`) and the belief map's row offset there (0 for a uniform θ).
+#[inline]
+fn friction_terms(
+    tr: &TrackSample,
+    grip: &GripSource<'_>,
+    gravity: bool,
+    grav: [f64; 4],
+) -> ([f64; 4], usize) {
+    let grav = if gravity {
+        let ((sm, cm), (sp, cp)) = (tr.mu.sin_cos(), tr.phi.sin_cos());
+        [-G * sm, G * cm * sp, G * sm, G * cm * cp]
+    } else {
+        grav
+    };
+    let row = match grip {
+        GripSource::Map(g) => g.row_offset(tr.s),
+        GripSource::Uniform(_) => 0,
+    };
+    (grav, row)
 }
