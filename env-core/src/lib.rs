@@ -11,6 +11,7 @@ pub mod cancel;
 pub mod error;
 pub mod gg;
 pub mod gripmap;
+pub mod lidar;
 pub mod race_loop;
 pub mod render;
 pub mod track;

@@ -11,6 +11,7 @@
 mod common;
 mod gg_generate;
 mod gripmap_lookup;
+mod lidar;
 mod point_mass;
 mod single_track;
 mod tire;
@@ -18,7 +19,7 @@ mod track_frenet;
 mod world;
 
 /// The benchmarks by name, in the order they run.
-const BENCHES: [(&str, fn()); 7] = [
+const BENCHES: [(&str, fn()); 8] = [
     ("gripmap_lookup", gripmap_lookup::run),
     ("track_frenet", track_frenet::run),
     ("gg_generate", gg_generate::run),
@@ -26,6 +27,7 @@ const BENCHES: [(&str, fn()); 7] = [
     ("single_track", single_track::run),
     ("tire", tire::run),
     ("world", world::run),
+    ("lidar", lidar::run),
 ];
 
 /// Criterion's options that take a value (the filter is the first free argument besides them).

@@ -14,6 +14,7 @@ mod gg_generate;
 mod gg_tables;
 mod gripmap_data;
 mod gripmap_props;
+mod lidar;
 mod point_mass;
 mod procedural;
 mod render_world;
