@@ -1,4 +1,5 @@
-"""Start-up hook that registers ``GripRace-v0`` with Gymnasium without importing griprace.
+"""Start-up hook that registers ``GripRace-v0`` and the task ids with Gymnasium without importing
+griprace.
 
 A wheel install of griprace puts this module and ``griprace-autoreg.pth`` (one line:
 ``import _griprace_autoreg``) into site-packages, so that a plain
@@ -29,27 +30,33 @@ if TYPE_CHECKING:  # annotations only: importlib.abc and typing cost tens of ms 
 
 _TARGET = "gymnasium.envs.registration"
 
-#: Same as ``griprace._register.SPEC`` (kept identical; the test-suite compares them).
-SPEC: dict[str, Any] = {
-    "id": "GripRace-v0",
-    "entry_point": "griprace.env:GripRaceEnv",
-    "vector_entry_point": "griprace.vector:GripRaceVecEnv",
-    "nondeterministic": False,
-}
+#: Same as ``griprace._register.SPECS`` (kept identical; the test-suite compares them).
+_TASK_IDS = ("GripRace-TimeTrial-Oval-v0", "GripRace-TimeTrial-Road-v0", "GripRace-GripAware-v0")
+SPECS: list[dict[str, Any]] = [
+    {
+        "id": env_id,
+        "entry_point": "griprace.env:GripRaceEnv",
+        "vector_entry_point": "griprace.vector:GripRaceVecEnv",
+        "nondeterministic": False,
+        "kwargs": kwargs,
+    }
+    for env_id, kwargs in [("GripRace-v0", {})] + [(t, {"task": t}) for t in _TASK_IDS]
+]
 
 
 def _register(module: types.ModuleType) -> None:
-    try:
-        if SPEC["id"] not in module.registry:
-            module.register(**SPEC)
-    except Exception as exc:  # pragma: no cover - never break gymnasium's import
-        import warnings
+    for spec in SPECS:
+        try:
+            if spec["id"] not in module.registry:
+                module.register(**spec)
+        except Exception as exc:  # pragma: no cover - never break gymnasium's import
+            import warnings
 
-        warnings.warn(
-            f"griprace start-up hook could not register {SPEC['id']}: {exc!r}",
-            RuntimeWarning,
-            stacklevel=2,
-        )
+            warnings.warn(
+                f"griprace start-up hook could not register {spec['id']}: {exc!r}",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
 
 class _Loader:

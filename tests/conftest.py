@@ -78,3 +78,18 @@ def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     finally:
         os.chdir(old)
     return subprocess.CompletedProcess(["griprace", *args], rc, out.getvalue(), err.getvalue())
+
+
+def need(module: str, extra: str = "rl") -> object:
+    """Imports ``module`` (an optional library: Stable-Baselines3, PyTorch, RLlib); missing, the
+    test is skipped with a reason on a developer machine and *fails* under CI, which installs
+    the ``extra``."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        msg = f"{module} is not installed (pip install 'griprace[{extra}]'): {e}"
+        if os.environ.get("CI"):
+            pytest.fail(msg)
+        pytest.skip(msg)

@@ -259,11 +259,12 @@ def test_startup_hook_after_gymnasium_and_cheap(tmp_path):
         assert "importlib.abc" not in sys.modules and "typing" not in sys.modules
         import gymnasium
         print(gymnasium.spec("GripRace-v0").vector_entry_point)
+        print(gymnasium.spec("GripRace-GripAware-v0").kwargs["task"])
         """,
         pythonpath=[str(REPO)],
         cwd=tmp_path,
     )
-    assert out.strip() == "griprace.vector:GripRaceVecEnv"
+    assert out.split() == ["griprace.vector:GripRaceVecEnv", "GripRace-GripAware-v0"]
     out = _subprocess(
         """
         import gymnasium
@@ -285,7 +286,7 @@ def test_startup_hook_files_match_register():
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)  # gymnasium is loaded and the id exists: a no-op
-    assert mod.SPEC == _register.SPEC
+    assert mod.SPECS == _register.SPECS
 
 
 # --- config, spaces, documentation --------------------------------------------------------
@@ -387,6 +388,7 @@ def test_trajectories_are_deterministic():
     [
         ("actuator", {}, [0.0, 0.3]),
         ("accel", {"car_model": "point_mass"}, [0.0, 0.0]),
+        ("accel", {}, [0.0, 0.0]),
         ("target", {}, [0.0, 0.0]),
         ("target", {"car_model": "point_mass"}, [0.0, 0.0]),
     ],

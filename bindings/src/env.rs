@@ -11,7 +11,7 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use griprace_agents::env::{ActionMode, EnvConfig, RaceEnv, RaceEnvBatch, StepOutcome};
+use griprace_agents::env::{ActionMode, EnvConfig, RaceEnv, RaceEnvBatch, StepOutcome, tasks};
 
 /// The config name of an action mode.
 fn mode_name(m: ActionMode) -> String {
@@ -28,10 +28,13 @@ use griprace_env_core::world::{Event, EventKind};
 use crate::errors::{PyResultExt, config_error, guard, value_error};
 use crate::gripmap::PyGripMap;
 
-/// The options from JSON; errors name the key path (e.g. `reward.spin`).
+/// The options from JSON, a `task` resolved to its options (`griprace_agents::env::tasks`);
+/// errors name the key path (e.g. `reward.spin`).
 fn parse_config(json: &str) -> PyResult<EnvConfig> {
-    let de = &mut serde_json::Deserializer::from_str(json);
-    serde_path_to_error::deserialize::<_, EnvConfig>(de).map_err(|e| {
+    let value: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| config_error(format!("env config: {e}")))?;
+    let value = tasks::resolve(value).py()?;
+    serde_path_to_error::deserialize::<_, EnvConfig>(value).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
         if path == "." || path.is_empty() {
@@ -356,6 +359,12 @@ impl PyRaceEnv {
         self.env.obs_scales()
     }
 
+    /// The seed of the current episode's ground truth (`truth_per_episode`; else `None`).
+    #[getter]
+    fn truth_seed(&self) -> Option<u64> {
+        self.env.truth_seed()
+    }
+
     /// Resets; returns the observations (n_controlled × obs_dim, float32).
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(
@@ -484,11 +493,13 @@ pub struct PyRaceEnvBatch {
 #[pymethods]
 impl PyRaceEnvBatch {
     #[new]
-    fn new(py: Python<'_>, config_json: &str, num_envs: usize) -> PyResult<Self> {
+    #[pyo3(signature = (config_json, num_envs, same_step = false))]
+    fn new(py: Python<'_>, config_json: &str, num_envs: usize, same_step: bool) -> PyResult<Self> {
         let cfg = parse_config(config_json)?;
-        let batch = py
+        let mut batch = py
             .detach(|| guard("RaceEnvBatchCore", || RaceEnvBatch::new(cfg, num_envs)))?
             .py()?;
+        batch.set_same_step(same_step);
         let d = batch.env(0).obs_dim();
         Ok(PyRaceEnvBatch {
             obs: vec![0.0; d * num_envs],
@@ -586,6 +597,25 @@ impl PyRaceEnvBatch {
         step_arrays(py, &self.obs, d, &self.out)
     }
 
+    /// Whether the autoreset is `SAME_STEP` (else `NEXT_STEP`).
+    #[getter]
+    fn same_step(&self) -> bool {
+        self.batch.same_step()
+    }
+
+    /// Which envs' episodes ended in the last step (bool, num_envs) and, for the `SAME_STEP`
+    /// autoreset, their last observations (num_envs × obs_dim float32; other rows stale).
+    #[allow(clippy::type_complexity)]
+    fn final_obs<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyArray1<bool>>, Bound<'py, PyArray2<f32>>)> {
+        let (n, d) = (self.batch.len(), self.batch.env(0).obs_dim());
+        let ended = PyArray1::from_slice(py, self.batch.ended());
+        let obs = PyArray1::from_slice(py, self.batch.final_obs()).reshape([n, d])?;
+        Ok((ended, obs))
+    }
+
     /// Per-env arrays: time, theta_true, utilisation_true, laps, progress.
     fn info_arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let n = self.batch.len();
@@ -630,4 +660,20 @@ impl PyRaceEnvBatch {
         }
         draw(py, self.batch.env(env), &mut self.renderer, width, height)
     }
+}
+
+/// The versioned tasks: `(id, summary, options)` each, the options as the JSON object the task
+/// sets (`griprace_agents::env::tasks`).
+#[pyfunction]
+#[pyo3(name = "tasks")]
+pub fn task_table() -> PyResult<Vec<(&'static str, &'static str, String)>> {
+    tasks::TASKS
+        .iter()
+        .map(|t| {
+            let opts = tasks::task_options(t.id).py()?;
+            let json = serde_json::to_string(&opts)
+                .map_err(|e| value_error(format!("task {}: {e}", t.id)))?;
+            Ok((t.id, t.summary, json))
+        })
+        .collect()
 }

@@ -35,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(suite::builtin_suites, m)?)?;
     m.add_function(wrap_pyfunction!(suite::builtin_drivers, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::builtin_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(env::task_table, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::scenario_info, m)?)?;
     m.add_function(wrap_pyfunction!(track::builtin_tracks, m)?)?;
     m.add_function(wrap_pyfunction!(gripmap::render_png, m)?)?;

@@ -172,6 +172,12 @@ impl<'a> DriverView<'a> {
         s
     }
 
+    /// The own car: its model, parameters and state (for a driver's own low-level controller,
+    /// e.g. a tracker built for the car's parameters).
+    pub fn vehicle(&self) -> &'a Car {
+        self.world.car(self.car)
+    }
+
     /// The pose of car `j` (the own car's or another's as sensed).
     pub fn pose(&self, j: usize) -> Pose {
         self.world.car(j).pose()

@@ -387,6 +387,59 @@ impl SingleTrackTracker {
         }
     }
 
+    /// The steady-state solution for the demanded `(ax, ay)` of a car with signals `sig`,
+    /// velocity heading `chi_v` and (floored) speed `v`, the inner lateral-acceleration loop
+    /// added, and the clamped command `(steer, throttle, brake)` it gives (module docs).
+    fn demand(
+        &self,
+        track: &Track,
+        sig: &CarSignals,
+        chi_v: f64,
+        v: f64,
+        ax: f64,
+        ay: f64,
+    ) -> (Feedforward, f64, f64, f64) {
+        let c = &self.cfg;
+        let theta = if c.use_belief_theta && sig.theta_belief > 0.0 {
+            sig.theta_belief
+        } else {
+            1.0
+        };
+        let mut ff = self.steady_state(track, sig.s, sig.n, chi_v, v, ax, ay, theta);
+        if c.k_ay > 0.0 {
+            // Inner loop on the measured lateral acceleration, scaled by the model's ∂δ/∂a_y.
+            const DA: f64 = 0.5;
+            let up = self.steady_state(track, sig.s, sig.n, chi_v, v, ax, ay + DA, theta);
+            // Bounded near the grip limit, where the inversion saturates.
+            let kin = self.k.l / (v * v);
+            let sens = ((up.delta_ss - ff.delta_ss) / DA).clamp(0.5 * kin, 2.5 * kin);
+            ff.delta += c.k_ay * sens * (ay - sig.ay);
+        }
+        let dmax = self.k.dmax;
+        let steer = ff.delta.clamp(-dmax, dmax);
+        let (throttle, brake) = self.pedals(ff.force, v);
+        (ff, steer, throttle, brake)
+    }
+
+    /// The actuator command `(steer, throttle, brake)` that asks the car for the kinematic
+    /// accelerations `ax` along and `ay` normal to its velocity [m/s²], with no plan to track:
+    /// the steady-state inversion and the inner lateral-acceleration loop of
+    /// [`Self::actuators`] alone (the env's `accel` action mode for the single-track car). A
+    /// demand beyond the true grip is passed on: the tyres saturate and the car slides.
+    pub fn accel_actuators(
+        &mut self,
+        track: &Track,
+        sig: &CarSignals,
+        ax: f64,
+        ay: f64,
+    ) -> (f64, f64, f64) {
+        let chi_v = sig.chi + sig.beta;
+        let v = sig.speed.max(self.cfg.v_min);
+        let (ff, steer, throttle, brake) = self.demand(track, sig, chi_v, v, ax, ay);
+        self.ff = ff;
+        (steer, throttle, brake)
+    }
+
     /// The actuator command `(steer, throttle, brake)` of the next step; `None` for an empty
     /// plan.
     pub fn actuators(
@@ -429,24 +482,8 @@ impl SingleTrackTracker {
             0.0
         };
         let ax = ffp.ax + c.k_v * e.v + ax_i + c.k_s * e.s;
-        let theta = if c.use_belief_theta && sig.theta_belief > 0.0 {
-            sig.theta_belief
-        } else {
-            1.0
-        };
-        let mut ff = self.steady_state(track, sig.s, sig.n, chi_v, v, ax, ay, theta);
-        if c.k_ay > 0.0 {
-            // Inner loop on the measured lateral acceleration, scaled by the model's ∂δ/∂a_y.
-            const DA: f64 = 0.5;
-            let up = self.steady_state(track, sig.s, sig.n, chi_v, v, ax, ay + DA, theta);
-            // Bounded near the grip limit, where the inversion saturates.
-            let kin = self.k.l / (v * v);
-            let sens = ((up.delta_ss - ff.delta_ss) / DA).clamp(0.5 * kin, 2.5 * kin);
-            ff.delta += c.k_ay * sens * (ay - sig.ay);
-        }
+        let (ff, steer, throttle, brake) = self.demand(track, sig, chi_v, v, ax, ay);
         let dmax = self.k.dmax;
-        let steer = ff.delta.clamp(-dmax, dmax);
-        let (throttle, brake) = self.pedals(ff.force, v);
         // Integrators with anti-windup: hold while the actuator (or the tyres) are saturated in
         // the direction the error pushes.
         let steer_sat = (ff.delta.abs() >= dmax || ff.saturated) && e.n * ff.delta > 0.0;

@@ -1,12 +1,16 @@
 //! The env's action space: two floats in [-1, 1] per car, read in one of three
 //! [`ActionMode`]s, validated and turned into a world [`Command`] (or a planner target) by an
-//! [`ActionDecoder`].
+//! [`ActionDecoder`]; an [`AccelAid`] drives a single-track car from `accel` actions.
 
 use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
+use griprace_env_core::race_loop::DriverView;
 use griprace_env_core::track::Track;
-use griprace_env_core::world::Command;
+use griprace_env_core::world::{Car, Command};
+
+use crate::control::Tracker;
+use crate::control::single_track::{SingleTrackTracker, SingleTrackTrackerConfig};
 
 /// How the caller's actions are read.
 #[derive(
@@ -18,7 +22,10 @@ pub enum ActionMode {
     /// `max(−a1, 0)` (single-track car).
     #[default]
     Actuator,
-    /// `[a_x, a_y]` in [-1, 1] times `accel_scale` (point-mass car).
+    /// `[a_x, a_y]` in [-1, 1] times `accel_scale`: the kinematic accelerations along and
+    /// normal to the velocity. The point-mass car takes them as they are; the single-track car
+    /// gets them through an [`AccelAid`] (steering and pedals from the inverted tyre model,
+    /// every world step), so a demand beyond the true grip still makes it slide or spin.
     Accel,
     /// `[end offset, end speed]` in [-1, 1]: the offset spans the track (−1 right edge, +1 left
     /// edge at the car), the speed `target_speed`; the car's own planner picks the valid
@@ -84,5 +91,63 @@ impl ActionDecoder {
                 Decoded::Target(n, lo + 0.5 * (a1 + 1.0) * (hi - lo))
             }
         }
+    }
+}
+
+/// The low-level controller of a single-track car in `accel` mode: every world step, the
+/// demanded kinematic accelerations `(a_x, a_y)` of the held [`Command::Accel`] become steering
+/// and pedals ([`SingleTrackTracker::accel_actuators`]), the way a driver's hands and feet turn
+/// an intended acceleration into inputs: the kinematic steering `δ = atan(L a_y / V²)` plus the
+/// inner loop on the measured lateral acceleration (which makes up for the tyres' slip), the
+/// pedals from the longitudinal force balance (inertia, drag, rolling resistance) against the
+/// drive and brake limits. It knows nothing of the grip: what the car may ask of the road is
+/// the policy's decision, not the aid's. (The tracker's Pacejka inversion would cost 15× the
+/// world step; the kinematic one costs a fraction of it.)
+#[derive(Debug, Clone)]
+pub struct AccelAid {
+    tracker: SingleTrackTracker,
+}
+
+impl AccelAid {
+    /// The aid for `car` stepped every `dt` seconds; `None` for a point-mass car (it takes
+    /// accelerations as they are).
+    pub fn for_car(car: &Car, dt: f64) -> Option<AccelAid> {
+        match car {
+            Car::PointMass(_) => None,
+            Car::SingleTrack(st) => {
+                let cfg = SingleTrackTrackerConfig {
+                    dt,
+                    use_belief_theta: false,
+                    tyre_feedforward: false,
+                    ..SingleTrackTrackerConfig::default()
+                };
+                Some(AccelAid {
+                    tracker: SingleTrackTracker::for_car(st, cfg),
+                })
+            }
+        }
+    }
+
+    /// The command that realises `cmd` for the viewed car: a [`Command::Accel`] becomes a
+    /// [`Command::Actuator`]; any other command passes unchanged.
+    pub fn command(&mut self, view: &DriverView<'_>, cmd: Command) -> Command {
+        match cmd {
+            Command::Accel { ax, ay } => {
+                let sig = view.signals();
+                let (steer, throttle, brake) =
+                    self.tracker.accel_actuators(view.track(), &sig, ax, ay);
+                Command::Actuator {
+                    steer,
+                    throttle,
+                    brake,
+                }
+            }
+            other => other,
+        }
+    }
+
+    /// Clears the controller's state (its warm start).
+    pub fn reset(&mut self) {
+        self.tracker.reset();
     }
 }

@@ -11,12 +11,19 @@ use super::reward::StepOutcome;
 
 /// Many independent copies of one single-agent env stepped together (rayon), with the
 /// Gymnasium `NEXT_STEP` autoreset: an env whose episode ended on the previous step is reset
-/// instead of stepped, its action ignored, reward 0, neither terminated nor truncated.
+/// instead of stepped, its action ignored, reward 0, neither terminated nor truncated. With
+/// [`set_same_step`](Self::set_same_step) the autoreset is `SAME_STEP` instead (what
+/// Stable-Baselines3's vector envs do): an env whose episode ends in a step is reset in that
+/// step, the step returns the new episode's first observation, and the last observation of the
+/// ended episode is kept in [`final_obs`](Self::final_obs).
 #[derive(Debug, Clone)]
 pub struct RaceEnvBatch {
     envs: Vec<RaceEnv>,
     pending_reset: Vec<bool>,
     next_seed: Vec<Option<u64>>,
+    same_step: bool,
+    final_obs: Vec<f32>,
+    ended: Vec<bool>,
 }
 
 impl RaceEnvBatch {
@@ -28,12 +35,38 @@ impl RaceEnvBatch {
             )));
         }
         let first = RaceEnv::new(cfg, 1)?;
+        let d = first.obs_dim();
         let envs = vec![first; num_envs];
         Ok(RaceEnvBatch {
             pending_reset: vec![false; num_envs],
             next_seed: vec![None; num_envs],
+            same_step: false,
+            final_obs: vec![0.0; num_envs * d],
+            ended: vec![false; num_envs],
             envs,
         })
+    }
+
+    /// Chooses the `SAME_STEP` autoreset (true) or the `NEXT_STEP` one (false, the default);
+    /// see the [type docs](Self).
+    pub fn set_same_step(&mut self, on: bool) {
+        self.same_step = on;
+    }
+
+    /// Whether the autoreset is `SAME_STEP`.
+    pub fn same_step(&self) -> bool {
+        self.same_step
+    }
+
+    /// Which envs' episodes ended in the last step (`num_envs`).
+    pub fn ended(&self) -> &[bool] {
+        &self.ended
+    }
+
+    /// With the `SAME_STEP` autoreset, the last observation of each env whose episode ended in
+    /// the last step (`num_envs × obs_dim`; the other rows hold stale values).
+    pub fn final_obs(&self) -> &[f32] {
+        &self.final_obs
     }
 
     /// Number of envs.
@@ -92,12 +125,19 @@ impl RaceEnvBatch {
             )));
         }
         ActionDecoder::check(actions, 0)?;
+        let same_step = self.same_step;
         self.envs
             .par_iter_mut()
             .zip(self.pending_reset.par_iter_mut())
             .zip(obs.par_chunks_mut(d))
             .zip(out.par_iter_mut().zip(actions.par_chunks(2)))
-            .try_for_each(|(((e, pending), o), (r, a))| {
+            .zip(
+                self.final_obs
+                    .par_chunks_mut(d)
+                    .zip(self.ended.par_iter_mut()),
+            )
+            .try_for_each(|((((e, pending), o), (r, a)), (fin, ended))| {
+                *ended = false;
                 if *pending {
                     e.reset(None, o)?;
                     *r = StepOutcome::default();
@@ -106,7 +146,13 @@ impl RaceEnvBatch {
                     let mut one = [StepOutcome::default()];
                     e.step(a, o, &mut one)?;
                     *r = one[0];
-                    *pending = r.terminated || r.truncated;
+                    *ended = r.terminated || r.truncated;
+                    if *ended && same_step {
+                        fin.copy_from_slice(o);
+                        e.reset(None, o)?;
+                    } else {
+                        *pending = *ended;
+                    }
                 }
                 Ok::<(), Error>(())
             })

@@ -95,10 +95,17 @@ impl Default for ObsOptions {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
+    /// The task whose options these start from (none: the defaults below), e.g.
+    /// "GripRace-TimeTrial-Oval-v0"; the other keys override the task's (see docs/tasks.md).
+    pub task: Option<String>,
     /// A built-in track name or a track file ("lvms_oval").
     pub track: String,
     /// The ground-truth GripMap (a plateau: θ 1 along the racing line, 0.65 outside).
     pub truth: MapSpec,
+    /// Draw a new ground truth at every reset (false): the `random_field` truth's seed is
+    /// replaced by one drawn from the reset's seed, so each episode races on another road (and
+    /// the same reset seed on the same one). Needs `truth.kind = "random_field"`.
+    pub truth_per_episode: bool,
     /// Every car's belief map (none: the cars believe the truth).
     pub belief: Option<MapSpec>,
     /// Number of cars (3).
@@ -107,7 +114,8 @@ pub struct EnvConfig {
     pub car_model: ModelKind,
     /// Model of the planner opponents ("point_mass").
     pub opponent_model: ModelKind,
-    /// "actuator" (steering, drive/brake), "accel" (a_x, a_y; point mass) or "target" (end
+    /// "actuator" (steering, drive/brake; single-track car), "accel" (a_x, a_y; either car:
+    /// the single-track car through its steady-state tyre-model inversion) or "target" (end
     /// offset and end speed for the built-in planner and tracker) ("actuator").
     pub action_mode: ActionMode,
     /// World step [s] (0.01).
@@ -156,8 +164,10 @@ pub struct EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
+            task: None,
             track: "lvms_oval".into(),
             truth: MapSpec::plateau_default(),
+            truth_per_episode: false,
             belief: None,
             n_cars: 3,
             car_model: ModelKind::SingleTrack,
@@ -236,12 +246,12 @@ impl EnvConfig {
                     "action_mode \"actuator\" needs car_model \"single_track\" (use \"accel\" or \"target\" for the point mass)",
                 ));
             }
-            (ActionMode::Accel, ModelKind::SingleTrack) => {
-                return Err(Error::invalid(
-                    "action_mode \"accel\" needs car_model \"point_mass\" (use \"actuator\" or \"target\" for the single-track car)",
-                ));
-            }
             _ => {}
+        }
+        if self.truth_per_episode && self.truth.with_seed(0).is_none() {
+            return Err(Error::invalid(
+                "truth_per_episode needs truth.kind = \"random_field\" (the only kind with a seed)",
+            ));
         }
         check_range("dt", self.dt, 1e-4, 0.1)?;
         check_range("control_dt", self.control_dt, self.dt, 1.0)?;

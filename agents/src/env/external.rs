@@ -8,7 +8,7 @@ use griprace_env_core::race_loop::{Driver, DriverView, ModelKind};
 use griprace_env_core::track::Track;
 use griprace_env_core::world::Command;
 
-use super::action::{ActionDecoder, ActionMode, Decoded};
+use super::action::{AccelAid, ActionDecoder, ActionMode, Decoded};
 use super::config::ObsOptions;
 use super::{ObsFinish, obs_layout};
 use crate::driver::PlannerAgent;
@@ -52,6 +52,8 @@ pub struct ExternalDriver {
     decoder: ActionDecoder,
     period: f64,
     planner: Option<Box<PlannerAgent>>,
+    /// The `accel` mode's controller of a single-track car (built at the first step).
+    aid: Option<Box<AccelAid>>,
     held: Command,
     last: Option<f64>,
     calls: u64,
@@ -93,10 +95,9 @@ impl ExternalDriver {
             )));
         }
         match (decoder.mode, model, planner.is_some()) {
-            (ActionMode::Actuator, ModelKind::PointMass, _)
-            | (ActionMode::Accel, ModelKind::SingleTrack, _) => {
+            (ActionMode::Actuator, ModelKind::PointMass, _) => {
                 return Err(Error::invalid(format!(
-                    "driver {name:?}: action mode {:?} does not fit a {} car (actuator: single_track, accel: point_mass, target: both)",
+                    "driver {name:?}: action mode {:?} does not fit a {} car (actuator: single_track, accel and target: both)",
                     decoder.mode,
                     model.name()
                 )));
@@ -120,6 +121,7 @@ impl ExternalDriver {
             decoder,
             period,
             planner: planner.map(Box::new),
+            aid: None,
             held: Command::Idle,
             last: None,
             calls: 0,
@@ -185,16 +187,25 @@ impl Driver for ExternalDriver {
             self.last = Some(t);
             self.calls += 1;
         }
-        match self.planner.as_mut() {
-            Some(p) => p.drive(view),
-            None => Ok(self.held),
+        if let Some(p) = self.planner.as_mut() {
+            return p.drive(view);
         }
+        if self.aid.is_none() && self.decoder.mode == ActionMode::Accel {
+            self.aid = AccelAid::for_car(view.vehicle(), view.dt()).map(Box::new);
+        }
+        Ok(match self.aid.as_mut() {
+            Some(aid) => aid.command(view, self.held),
+            None => self.held,
+        })
     }
 
     fn reset(&mut self) {
         self.last = None;
         self.held = Command::Idle;
         self.calls = 0;
+        if let Some(aid) = self.aid.as_mut() {
+            aid.reset();
+        }
         if let Some(p) = self.planner.as_mut() {
             p.reset();
         }

@@ -24,6 +24,9 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
 use griprace_env_core::gripmap::{GripMap, RefLine};
@@ -43,8 +46,9 @@ mod batch;
 pub mod config;
 mod external;
 pub mod reward;
+pub mod tasks;
 
-pub use action::{ActionDecoder, ActionMode, Decoded};
+pub use action::{AccelAid, ActionDecoder, ActionMode, Decoded};
 pub use batch::RaceEnvBatch;
 pub use config::{EnvConfig, ObsOptions, RewardWeights, StartKind};
 pub use external::{ActionFn, DriverInfo, ExternalDriver};
@@ -152,6 +156,8 @@ pub fn obs_layout(cfg: &ObsOptions, privileged: bool) -> Result<(ObsLayout, Vec<
 #[derive(Debug, Clone)]
 enum EnvDriver {
     Held(Held),
+    /// A single-track car in `accel` mode: the held demand and its aid.
+    Aided(Held, Box<AccelAid>),
     Planner(Box<PlannerAgent>),
 }
 
@@ -159,13 +165,19 @@ impl Driver for EnvDriver {
     fn act(&mut self, view: &DriverView<'_>) -> Result<Command> {
         match self {
             EnvDriver::Held(h) => h.act(view),
+            EnvDriver::Aided(h, aid) => Ok(aid.command(view, h.0)),
             EnvDriver::Planner(p) => p.drive(view),
         }
     }
 
     fn reset(&mut self) {
-        if let EnvDriver::Planner(p) = self {
-            p.reset();
+        match self {
+            EnvDriver::Planner(p) => p.reset(),
+            EnvDriver::Aided(h, aid) => {
+                h.0 = Command::Idle;
+                aid.reset();
+            }
+            EnvDriver::Held(_) => {}
         }
     }
 }
@@ -186,6 +198,11 @@ pub struct RaceEnv {
     decoder: ActionDecoder,
     race: RaceLoop,
     first_reset: bool,
+    /// Draws the seeds of the per-episode truths (`truth_per_episode`), reseeded by seeded
+    /// resets.
+    truth_rng: ChaCha8Rng,
+    /// The seed of the current episode's truth (`truth_per_episode`).
+    truth_seed: Option<u64>,
     done: Vec<bool>,
     last_distance: Vec<f64>,
     terms: Vec<RewardTerms>,
@@ -282,7 +299,12 @@ impl RaceEnv {
                     acfg.clone(),
                 )?))
             } else {
-                EnvDriver::Held(Held(Command::Idle))
+                match AccelAid::for_car(world.car(i), cfg.dt) {
+                    Some(aid) if mode == ActionMode::Accel => {
+                        EnvDriver::Aided(Held(Command::Idle), Box::new(aid))
+                    }
+                    _ => EnvDriver::Held(Held(Command::Idle)),
+                }
             });
         }
         let substeps = (cfg.control_dt / cfg.dt).round() as usize;
@@ -303,6 +325,8 @@ impl RaceEnv {
             },
             race: RaceLoop::new(),
             first_reset: true,
+            truth_rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            truth_seed: None,
             done: vec![true; n_controlled],
             last_distance: vec![0.0; n],
             terms: vec![RewardTerms::default(); n_controlled],
@@ -319,6 +343,12 @@ impl RaceEnv {
     /// The action mode.
     pub fn action_mode(&self) -> ActionMode {
         self.cfg.action_mode
+    }
+
+    /// The seed of the current episode's ground truth (`truth_per_episode`; `None` otherwise
+    /// and before the first reset): `truth` with this seed rebuilds the map the cars race on.
+    pub fn truth_seed(&self) -> Option<u64> {
+        self.truth_seed
     }
 
     /// The world.
@@ -399,6 +429,18 @@ impl RaceEnv {
             (None, true) => Some(self.cfg.seed),
             (None, false) => None,
         };
+        if self.cfg.truth_per_episode {
+            if let Some(s) = seed {
+                self.truth_rng = ChaCha8Rng::seed_from_u64(s);
+            }
+            let k = self.truth_rng.next_u64();
+            let spec = self.cfg.truth.with_seed(k).ok_or_else(|| {
+                Error::invalid("truth_per_episode needs truth.kind = \"random_field\"")
+            })?;
+            let map = spec.build(self.world.track(), &RefLine::constant(0.0), "truth")?;
+            self.world.set_truth(Arc::new(map))?;
+            self.truth_seed = Some(k);
+        }
         self.race
             .reset(&mut self.world, seed, &mut self.drivers, &mut [])?;
         self.first_reset = false;
@@ -451,7 +493,7 @@ impl RaceEnv {
                 .decoder
                 .decode(actions[2 * i], actions[2 * i + 1], self.world.track(), s);
             match (d, &mut self.drivers[i]) {
-                (Decoded::Command(c), EnvDriver::Held(h)) => h.0 = c,
+                (Decoded::Command(c), EnvDriver::Held(h) | EnvDriver::Aided(h, _)) => h.0 = c,
                 (Decoded::Target(n, v), EnvDriver::Planner(p)) => {
                     p.planner_mut().set_target(Some((n, v)))?
                 }

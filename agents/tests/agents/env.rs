@@ -237,3 +237,148 @@ fn normalised_observation_is_the_raw_one_over_its_scales() {
         assert!(n.abs() <= 1.0, "{} = {n}", norm.obs_names()[k]);
     }
 }
+
+/// The same-step autoreset: an ended episode's last observation is in `final_obs` and the step
+/// returns the next episode's first one, as a single env stepped and then reset gives them.
+#[test]
+fn batch_same_step_autoreset_keeps_the_final_observation() {
+    let cfg = EnvConfig {
+        n_cars: 1,
+        max_time: 0.5,
+        ..EnvConfig::default()
+    };
+    let n = 2;
+    let mut batch = RaceEnvBatch::new(cfg.clone(), n).unwrap();
+    batch.set_same_step(true);
+    let d = batch.env(0).obs_dim();
+    let mut obs = vec![0.0; n * d];
+    let mut out = vec![StepOutcome::default(); n];
+    batch.reset(Some(4), &mut obs).unwrap();
+    let mut singles: Vec<RaceEnv> = (0..n)
+        .map(|_| RaceEnv::new(cfg.clone(), 1).unwrap())
+        .collect();
+    let mut so = vec![vec![0.0f32; d]; n];
+    for (k, e) in singles.iter_mut().enumerate() {
+        e.reset(Some(4 + k as u64), &mut so[k]).unwrap();
+    }
+    let mut ended = 0;
+    for step in 0..25 {
+        let a: Vec<f64> = (0..n).flat_map(|k| [0.0, 0.2 * k as f64]).collect();
+        batch.step(&a, &mut obs, &mut out).unwrap();
+        for k in 0..n {
+            let mut o1 = [StepOutcome::default()];
+            singles[k]
+                .step(&a[2 * k..2 * k + 2], &mut so[k], &mut o1)
+                .unwrap();
+            assert_eq!(out[k], o1[0], "env {k} step {step}");
+            assert_eq!(batch.ended()[k], o1[0].truncated || o1[0].terminated);
+            if batch.ended()[k] {
+                ended += 1;
+                assert_eq!(&batch.final_obs()[k * d..(k + 1) * d], &so[k][..]);
+                singles[k].reset(None, &mut so[k]).unwrap();
+            }
+            assert_eq!(&obs[k * d..(k + 1) * d], &so[k][..], "env {k} step {step}");
+        }
+    }
+    assert!(ended >= 2 * n, "{ended} episodes ended");
+}
+
+/// `accel` actions drive the single-track car: a simple law on the observation (lateral
+/// acceleration from the curvature, the offset and the heading; a speed hold) laps the oval
+/// without a spin, while demanding more than the true grip slides and spins it.
+#[test]
+fn accel_actions_drive_the_single_track_car_and_overuse_spins_it() {
+    let cfg = EnvConfig {
+        n_cars: 1,
+        action_mode: ActionMode::Accel,
+        accel_scale: (12.0, 25.0),
+        max_time: 45.0,
+        max_laps: 1,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg.clone(), 1).unwrap();
+    let names = env.obs_names().to_vec();
+    let ix = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let (iv, ik, i_n, ih) = (
+        ix("ego.speed"),
+        ix("ego.curvature"),
+        ix("ego.n"),
+        ix("ego.heading"),
+    );
+    let mut obs = vec![0.0f32; env.obs_dim()];
+    let mut out = [StepOutcome::default()];
+    env.reset(Some(1), &mut obs).unwrap();
+    while !env.done(0) {
+        let (v, k, n, h) = (
+            obs[iv] as f64,
+            obs[ik] as f64,
+            obs[i_n] as f64,
+            obs[ih] as f64,
+        );
+        let ay = v * v * k - n - 1.2 * v * h.sin();
+        let ax = 0.5 * (60.0 - v);
+        let a = [(ax / 12.0).clamp(-1.0, 1.0), (ay / 25.0).clamp(-1.0, 1.0)];
+        env.step(&a, &mut obs, &mut out).unwrap();
+    }
+    assert!(!env.world().car(0).spun(), "the lap law spun");
+    assert_eq!(env.world().race().laps(0), 1, "no lap in 45 s");
+    // 25 m/s² across at 60 m/s on the dusty outside (θ 0.65) is beyond any tyre: it spins.
+    let mut env = RaceEnv::new(cfg, 1).unwrap();
+    env.reset(Some(1), &mut obs).unwrap();
+    let mut steps = 0;
+    while !env.done(0) && steps < 200 {
+        env.step(&[0.5, 1.0], &mut obs, &mut out).unwrap();
+        steps += 1;
+    }
+    assert!(
+        env.world().car(0).spun() && out[0].terminated,
+        "no spin in {steps} steps"
+    );
+}
+
+/// `truth_per_episode`: each reset seed gives its own ground truth (the belief follows it when
+/// the car believes the truth), the same seed the same one, bit for bit.
+#[test]
+fn truth_per_episode_draws_a_new_road_per_seed() {
+    let cfg = EnvConfig {
+        n_cars: 1,
+        truth: serde_json::from_str(r#"{"kind": "random_field", "std": 0.15, "clip": [0.6, 1.0], "corr_length": 80.0, "cell_s": 4.0, "cell_n": 1.0}"#).unwrap(),
+        truth_per_episode: true,
+        privileged: true,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg.clone(), 1).unwrap();
+    let d = env.obs_dim();
+    let mut obs = vec![0.0f32; d];
+    let map_of = |env: &mut RaceEnv, seed: Option<u64>, obs: &mut [f32]| {
+        env.reset(seed, obs).unwrap();
+        let track = env.world().track().clone();
+        let m = env.world().truth();
+        let cells: Vec<f64> = (0..200)
+            .map(|k| m.lookup(k as f64 * track.length() / 200.0, 2.0))
+            .collect();
+        (env.truth_seed().unwrap(), cells)
+    };
+    let (s1, m1) = map_of(&mut env, Some(5), &mut obs);
+    let (s2, m2) = map_of(&mut env, None, &mut obs);
+    let (s3, m3) = map_of(&mut env, Some(5), &mut obs);
+    assert_ne!(s1, s2);
+    assert_ne!(m1, m2);
+    assert_eq!((s1, &m1), (s3, &m3));
+    let spread =
+        m1.iter().cloned().fold(f64::NAN, f64::max) - m1.iter().cloned().fold(f64::NAN, f64::min);
+    assert!(spread > 0.1, "θ varies by {spread} only");
+    // The car believes the truth of this episode.
+    let names = env.obs_names().to_vec();
+    let ix = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let mut out = [StepOutcome::default()];
+    env.step(&[0.0, 0.2], &mut obs, &mut out).unwrap();
+    let (b, tr) = (
+        obs[ix("truth.theta_belief_center")],
+        obs[ix("truth.theta_true_center")],
+    );
+    assert!(b == tr && b < 1.0, "belief {b}, truth {tr}");
+    // Another env with the same config and seeds races on the same roads.
+    let mut again = RaceEnv::new(cfg, 1).unwrap();
+    assert_eq!(map_of(&mut again, Some(5), &mut obs), (s1, m1));
+}

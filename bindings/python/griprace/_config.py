@@ -33,7 +33,10 @@ __all__ = [
 #:
 #: - ``"actuator"``: ``[steer, drive/brake]`` in [-1, 1]: steering ``a0·δ_max``, throttle
 #:   ``max(a1, 0)``, brake ``max(−a1, 0)`` (single-track car).
-#: - ``"accel"``: ``[a_x, a_y]`` in [-1, 1] times ``accel_scale`` (point-mass car).
+#: - ``"accel"``: ``[a_x, a_y]`` in [-1, 1] times ``accel_scale``: the kinematic accelerations along
+#:   and normal to the velocity. The point-mass car takes them as they are; the single-track car
+#:   gets them through an ``AccelAid`` (steering and pedals from the inverted tyre model, every
+#:   world step), so a demand beyond the true grip still makes it slide or spin.
 #: - ``"target"``: ``[end offset, end speed]`` in [-1, 1]: the offset spans the track (−1 right
 #:   edge, +1 left edge at the car), the speed ``target_speed``; the car's own planner picks the
 #:   valid candidate nearest to it and its tracker drives it.
@@ -281,8 +284,9 @@ class EnvOptions(TypedDict, total=False):
 
     #: Scale of the ``accel`` actions [m/s²]. Default: ``[15.0, 15.0]``.
     accel_scale: tuple[float, float]
-    #: "actuator" (steering, drive/brake), "accel" (a_x, a_y; point mass) or "target" (end offset
-    #: and end speed for the built-in planner and tracker). Default: ``"actuator"``.
+    #: "actuator" (steering, drive/brake; single-track car), "accel" (a_x, a_y; either car: the
+    #: single-track car through its steady-state tyre-model inversion) or "target" (end offset and
+    #: end speed for the built-in planner and tracker). Default: ``"actuator"``.
     action_mode: ActionMode
     #: Every car's belief map (none: the cars believe the truth). Default: ``None``.
     belief: MapSpec | None
@@ -328,6 +332,10 @@ class EnvOptions(TypedDict, total=False):
     start_speed: float
     #: End-speed range of the ``target`` actions [m/s]. Default: ``[20.0, 95.0]``.
     target_speed: tuple[float, float]
+    #: The task whose options these start from (none: the defaults below), e.g.
+    #: "GripRace-TimeTrial-Oval-v0"; the other keys override the task's (see docs/tasks.md).
+    #: Default: ``None``.
+    task: str | None
     #: End the episode on leaving the track. Default: ``False``.
     terminate_off_track: bool
     #: End the episode on a collision. Default: ``False``.
@@ -340,3 +348,7 @@ class EnvOptions(TypedDict, total=False):
     #: ``{"kind": "plateau", "cell_n": 0.25, "cell_s": 2.0, "center": 0.0, "falloff": 4.0, "floor":
     #: 0.65, "half_width": 3.0, "peak": 1.0}``.
     truth: MapSpec
+    #: Draw a new ground truth at every reset (false): the ``random_field`` truth's seed is replaced
+    #: by one drawn from the reset's seed, so each episode races on another road (and the same reset
+    #: seed on the same one). Needs ``truth.kind = "random_field"``. Default: ``False``.
+    truth_per_episode: bool

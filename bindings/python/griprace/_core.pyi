@@ -444,6 +444,10 @@ class RaceEnvCore:
     @property
     def obs_scales(self) -> list[float]:
         """The scale each observation float is divided by (all 1 without ``obs.normalize``)."""
+    @property
+    def truth_seed(self) -> int | None:
+        """The seed of the current episode's ground truth (``truth_per_episode``; else
+        ``None``)."""
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Restarts the race; ``seed`` None: the config's ``seed`` on the first reset, the
         core's random stream afterwards. Returns the observations ``(n_controlled, obs_dim)``."""
@@ -491,9 +495,18 @@ class RaceEnvCore:
 class RaceEnvBatchCore:
     """``num_envs`` independent copies of the single-agent race (``n_controlled = 1``),
     stepped in parallel with Gymnasium's ``NEXT_STEP`` autoreset (the engine of
-    ``GripRaceVecEnv``)."""
+    ``GripRaceVecEnv``), or with ``same_step=True`` the ``SAME_STEP`` one (an ended episode
+    is reset in the step that ends it; its last observation in :meth:`final_obs`)."""
 
-    def __new__(cls, config_json: str, num_envs: int) -> RaceEnvBatchCore: ...
+    def __new__(
+        cls, config_json: str, num_envs: int, same_step: bool = False
+    ) -> RaceEnvBatchCore: ...
+    @property
+    def same_step(self) -> bool:
+        """Whether the autoreset is ``SAME_STEP`` (else ``NEXT_STEP``)."""
+    def final_obs(self) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float32]]:
+        """Which envs' episodes ended in the last step ``(num_envs,)`` and, with ``SAME_STEP``,
+        their last observations ``(num_envs, obs_dim)`` (the other rows are stale)."""
     @property
     def obs_names(self) -> list[str]:
         """Names of one env's observation floats, in order."""
@@ -609,6 +622,10 @@ def builtin_suites() -> list[str]:
 
 def builtin_drivers() -> list[str]:
     """The names of the built-in baseline drivers (``builtin:NAME``)."""
+
+def tasks() -> list[tuple[str, str, str]]:
+    """The versioned tasks: ``(id, summary, options)`` each, the options as the JSON object the
+    task sets."""
 
 def builtin_scenarios() -> list[str]:
     """The names of the shipped scenarios (``tracks/scenarios/*.toml``)."""

@@ -440,7 +440,11 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
         self._first_reset = False
         if self._window is not None:
             self._window.show(self.core.render(*self._size))
-        return obs[0], self.core.info(0)
+        info = self.core.info(0)
+        truth_seed = self.core.truth_seed
+        if truth_seed is not None:
+            info["truth_seed"] = truth_seed
+        return obs[0], info
 
     def step(self, action: ActArray) -> tuple[ObsArray, SupportsFloat, bool, bool, dict[str, Any]]:
         if isinstance(action, np.ndarray) and action.dtype.kind not in "biuf":

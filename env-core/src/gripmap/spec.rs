@@ -222,6 +222,19 @@ impl MapSpec {
         }
     }
 
+    /// The same recipe with the random field's seed replaced by `seed`; `None` for the other
+    /// kinds (their maps have no seed).
+    pub fn with_seed(&self, seed: u64) -> Option<MapSpec> {
+        match self {
+            MapSpec::RandomField(r) => {
+                let mut r = r.clone();
+                r.seed = seed;
+                Some(MapSpec::RandomField(r))
+            }
+            _ => None,
+        }
+    }
+
     /// The zones painted over the map.
     pub fn zones(&self) -> &[ZoneSpec] {
         match self {

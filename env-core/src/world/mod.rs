@@ -438,6 +438,28 @@ impl World {
         &self.truth
     }
 
+    /// Replaces the ground-truth map (a new road for the next episode, say), checked as the
+    /// constructor checks it; the cars' signals are refreshed at once, and every car that
+    /// believes the truth gets a new [`belief_version`](Self::belief_version) (what its planner
+    /// derived from the old truth is stale). Errors (nothing changes): a map for a track of
+    /// another length, a map with θ below [`THETA_DRIVE_MIN`](crate::gripmap::THETA_DRIVE_MIN).
+    pub fn set_truth(&mut self, truth: Arc<GripMap>) -> Result<()> {
+        truth
+            .check_track(&self.track)
+            .and_then(|_| truth.check_drivable())
+            .map_err(|e| e.context("the ground-truth map"))?;
+        self.truth = truth;
+        for slot in &mut self.slots {
+            if slot.belief.is_none() {
+                slot.belief_version += 1;
+            }
+            if let Car::SingleTrack(c) = &mut slot.car {
+                c.refresh(&self.track, &self.truth, slot.belief.as_deref())?;
+            }
+        }
+        Ok(())
+    }
+
     /// The g-g-g-v look-up.
     pub fn gg(&self) -> &GgLookup {
         &self.gg

@@ -1,0 +1,112 @@
+"""The versioned tasks (docs/tasks.md) and the Stable-Baselines3 adapter on the native batch."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import griprace
+from conftest import need
+from griprace import _register
+
+TASKS = _register.TASK_IDS
+
+
+def test_the_python_task_list_is_the_cores():
+    core = griprace._core.tasks()
+    assert tuple(t[0] for t in core) == TASKS
+    for tid, summary, options in core:
+        opts = json.loads(options)
+        assert opts["task"] == tid and opts["obs"]["normalize"] is True and summary
+        assert gym.spec(tid).kwargs == {"task": tid}
+
+
+@pytest.mark.parametrize("tid", TASKS)
+def test_task_makes_passes_check_env_and_is_bounded(tid):
+    env = gym.make(tid)
+    assert env.unwrapped.config["task"] == tid
+    space = env.observation_space
+    assert float(space.high.max()) == 10.0 and float(space.low.min()) == -10.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # check_env's warnings are failures here
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    for _ in range(40):
+        obs, r, term, trunc, info = env.step(np.array([0.2, 0.0], dtype=np.float32))
+        assert obs in space and np.isfinite(r)
+        if term or trunc:
+            break
+    assert info["progress"] > 50.0
+
+
+def test_keywords_override_the_task():
+    env = gym.make("GripRace-TimeTrial-Oval-v0", max_time=5.0, reward={"spin": 3.0})
+    cfg = env.unwrapped.config
+    assert cfg["max_time"] == 5.0 and cfg["reward"]["spin"] == 3.0
+    assert cfg["reward"]["progress"] == 0.01 and cfg["obs"]["normalize"] is True
+    with pytest.raises(griprace.ConfigError, match="GripRace-TimeTrial-Oval-v0"):
+        griprace.GripRaceEnv(task="GripRace-Nope-v0")
+
+
+def test_grip_aware_task_draws_a_road_per_seed():
+    env = gym.make("GripRace-GripAware-v0")
+    _, i1 = env.reset(seed=1)
+    _, i2 = env.reset(seed=2)
+    o3, i3 = env.reset(seed=1)
+    assert i1["truth_seed"] != i2["truth_seed"] and i1["truth_seed"] == i3["truth_seed"]
+    o4, _ = gym.make("GripRace-GripAware-v0").reset(seed=1)
+    assert np.array_equal(o3, o4)
+    # The look-ahead's belief θ (the true map here) varies along a lap.
+    names = env.unwrapped.obs_names
+    thetas = []
+    for _ in range(100):
+        o, *_ = env.step(np.array([0.1, 0.0], dtype=np.float32))
+        thetas.extend(o[[k for k, n in enumerate(names) if "theta@" in n]])
+    assert max(thetas) - min(thetas) > 0.1
+
+
+def test_accel_mode_drives_the_single_track_car_in_python():
+    env = griprace.GripRaceEnv(action_mode="accel", n_cars=1)
+    env.reset(seed=0)
+    for _ in range(40):
+        *_, info = env.step(np.array([0.3, 0.0], dtype=np.float32))
+    assert info["speed"] > 40.0 and not info["spun"]
+
+
+def test_sb3_vec_env_is_the_batch_with_same_step_autoreset():
+    need("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env as sb3_check  # noqa: F401
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from griprace.sb3 import SB3VecEnv
+
+    venv = SB3VecEnv("GripRace-TimeTrial-Oval-v0", num_envs=3, seed=7, max_time=0.5)
+    obs = venv.reset()
+    single = [gym.make("GripRace-TimeTrial-Oval-v0", max_time=0.5) for _ in range(3)]
+    so = [e.reset(seed=7 + k)[0] for k, e in enumerate(single)]
+    assert np.array_equal(obs, np.stack(so))
+    a = np.tile(np.array([[0.2, 0.0]], dtype=np.float32), (3, 1))
+    ended = 0
+    for _ in range(15):
+        obs, rew, dones, infos = venv.step(a)
+        for k, e in enumerate(single):
+            o, r, term, trunc, _ = e.step(a[k])
+            assert rew[k] == np.float32(r)
+            assert dones[k] == (term or trunc)
+            if dones[k]:
+                ended += 1
+                assert np.array_equal(infos[k]["terminal_observation"], o)
+                assert infos[k]["TimeLimit.truncated"] == (trunc and not term)
+                o, _ = e.reset()
+            assert np.array_equal(obs[k], o)
+    assert ended >= 3
+    mon = VecMonitor(SB3VecEnv("GripRace-TimeTrial-Oval-v0", num_envs=2, max_time=0.2))
+    mon.reset()
+    for _ in range(4):  # 0.2 s of 0.05 s steps
+        _, _, dones, infos = mon.step(np.zeros((2, 2), dtype=np.float32))
+    assert dones.all() and all(i["episode"]["l"] == 4 for i in infos)
