@@ -44,7 +44,7 @@ test: install-dev
 ## fixtures stay in one process): these files, and the rest. Once `cargo test` is done the
 ## second core would otherwise idle while one pytest process runs alone.
 PYTEST_T := tests/test_hardening.py
-PYTEST_A := tests/test_benchmark.py tests/test_raceline.py
+PYTEST_A := tests/test_benchmark.py tests/test_raceline.py tests/test_training.py
 
 ## The editable install with the test extras (what `make test` runs on). A no-op while the stamp
 ## file is newer than every tracked file it builds from (`make -B install-dev` forces it).
@@ -53,10 +53,16 @@ INSTALL_INPUTS := pyproject.toml Cargo.toml Cargo.lock \
 install-dev: $(VENV)/.install-dev.stamp
 
 $(VENV)/.install-dev.stamp: $(VENV)/.python-deps.stamp $(INSTALL_INPUTS)
-	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[test,human]'
+	MATURIN_PEP517_ARGS="--profile dev" $(PIP) install -e '.[$(EXTRAS)]'
 	@touch $@
 
-## The package's Python dependencies with its test and human extras (ruff and mypy pinned in the
+## The extras `make install-dev` and `make python-deps` install: the tests' (pytest, ruff, mypy,
+## Ray), the pygame window's and the training libraries' (Stable-Baselines3, PyTorch, RLlib:
+## about 5 GB, mostly PyTorch's CUDA libraries; `make EXTRAS=test,human ...` leaves them out, and
+## the training smoke tests then skip, except under CI, where they fail).
+EXTRAS ?= test,human,rl
+
+## The package's Python dependencies with its extras $(EXTRAS) (ruff and mypy pinned in the
 ## test extra), read from pyproject.toml: what `make lint-python` needs, and all `install-dev`
 ## needs besides the extension itself. Kept apart so that CI installs them while cargo builds.
 python-deps: $(VENV)/.python-deps.stamp
@@ -65,7 +71,8 @@ $(VENV)/.python-deps.stamp: $(PY) pyproject.toml
 	$(PIP) install -q 'tomli>=2; python_version < "3.11"'
 	$(PY) -c 'import sys; t = __import__("tomllib" if sys.version_info >= (3, 11) else "tomli"); \
 		p = t.load(open("pyproject.toml", "rb"))["project"]; x = p["optional-dependencies"]; \
-		print(*p["dependencies"], *x["test"], *x["human"], sep="\n")' > $(VENV)/requirements.txt
+		print(*p["dependencies"], *(r for e in "$(EXTRAS)".split(",") for r in x[e]), sep="\n")' \
+		> $(VENV)/requirements.txt
 	$(PIP) install -q -r $(VENV)/requirements.txt
 	@touch $@
 
@@ -85,7 +92,7 @@ lint-rust:
 	$(PYTHON) scripts/check_dev_profile.py
 	cargo clippy --workspace --all-targets --target-dir target/clippy -- -D warnings
 
-PY_SOURCES := bindings/python tests scripts _griprace_autoreg.py
+PY_SOURCES := bindings/python tests scripts examples _griprace_autoreg.py
 
 ## The Python lint needs no build, only the dependencies (so that mypy sees the same
 ## third-party types as the installed package); mypy reads _core.pyi, not the module.

@@ -55,6 +55,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--vf-coef", type=float, default=0.5)
     p.add_argument("--max-grad-norm", type=float, default=0.5)
     p.add_argument("--log-std-init", type=float, default=-1.0)
+    p.add_argument("--max-time", type=float, default=None, help="override the task's max_time [s]")
     p.add_argument("--out", type=Path, default=Path("runs/cleanrl"))
     p.add_argument("--save", action="store_true")
     return p.parse_args(argv)
@@ -96,10 +97,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     a.out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(a.seed)
     torch.set_num_threads(1)
-    envs = gym.make_vec(a.env_id, num_envs=a.num_envs)
+    extra = {} if a.max_time is None else {"max_time": a.max_time}
+    envs = gym.make_vec(a.env_id, num_envs=a.num_envs, **extra)
     n, steps = a.num_envs, a.num_steps
-    obs_dim = int(np.prod(envs.single_observation_space.shape))
-    act_dim = int(np.prod(envs.single_action_space.shape))
+    obs_dim = int(np.prod(envs.single_observation_space.shape or (1,)))
+    act_dim = int(np.prod(envs.single_action_space.shape or (1,)))
     agent = Agent(obs_dim, act_dim, a.log_std_init)
     opt = torch.optim.Adam(agent.parameters(), lr=a.learning_rate, eps=1e-5)
 

@@ -70,7 +70,7 @@ class Curve(BaseCallback):
         self._t0 = time.perf_counter()
 
     def _on_step(self) -> bool:
-        for info, done in zip(self.locals["infos"], self.locals["dones"]):
+        for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
             ep = info.get("episode")
             if done and ep is not None:
                 spun = not info.get("TimeLimit.truncated", False)
@@ -91,9 +91,7 @@ class Curve(BaseCallback):
             "length_mean": float(np.mean([e[1] for e in eps])) if eps else float("nan"),
             "ended_early": float(np.mean([e[2] for e in eps])) if eps else float("nan"),
         }
-        ev = episode(
-            self.eval_env, lambda o: self.model.predict(o, deterministic=True)[0], 10_000
-        )
+        ev = episode(self.eval_env, lambda o: self.model.predict(o, deterministic=True)[0], 10_000)
         row.update(
             eval_return=ev["return"], eval_laps=float(ev["laps"]), eval_spun=float(ev["spun"])
         )
@@ -106,7 +104,8 @@ class Curve(BaseCallback):
             w.writeheader()
             w.writerows(self.rows)
         print(
-            f"{row['env_steps']:>9.0f} steps {row['wall_s']:7.1f} s  return {row['return_mean']:7.2f}"
+            f"{row['env_steps']:>9.0f} steps {row['wall_s']:7.1f} s"
+            f"  return {row['return_mean']:7.2f}"
             f"  length {row['length_mean']:6.0f}  ended early {row['ended_early']:.2f}"
             f"  | eval return {row['eval_return']:6.2f} laps {row['eval_laps']:.0f}"
             f" spun {row['eval_spun']:.0f}",
@@ -164,10 +163,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--eval-episodes", type=int, default=5)
     p.add_argument("--blind", action="store_true", help="a uniform belief map (see above)")
     p.add_argument("--lr", type=float, default=3e-4)
+    p.add_argument("--max-time", type=float, default=None, help="override the task's max_time [s]")
     p.add_argument("--out", type=Path, default=Path("runs/sb3"))
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     extra: dict[str, Any] = {"belief": blind_belief(a.env)} if a.blind else {}
+    if a.max_time is not None:
+        extra["max_time"] = a.max_time
 
     n_envs = a.num_envs if a.algo == "ppo" else 1
     torch.set_num_threads(1)
@@ -196,7 +198,7 @@ def main(argv: list[str] | None = None) -> None:
         model = SAC(
             "MlpPolicy",
             venv,
-            learning_starts=2_000,
+            learning_starts=min(2_000, a.steps // 3),
             buffer_size=300_000,
             batch_size=256,
             train_freq=4,
@@ -246,15 +248,7 @@ def main(argv: list[str] | None = None) -> None:
         "planner": planner,
     }
     (a.out / "eval.json").write_text(json.dumps(result, indent=1))
-    print(
-        json.dumps(
-            {
-                k: v
-                for k, v in result.items()
-                if k not in ("policy", "best", "planner")
-            }
-        )
-    )
+    print(json.dumps({k: v for k, v in result.items() if k not in ("policy", "best", "planner")}))
     for who in ("policy", "best", "planner"):
         s = result[who]
         print(

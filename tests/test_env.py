@@ -768,7 +768,7 @@ def test_vec_and_parallel_render():
         ENV_ID, num_envs=2, render_mode="rgb_array", render_width=320, render_height=240
     )
     vec.reset(seed=0)
-    frames = vec.render()
+    frames: Any = vec.render()
     assert isinstance(frames, tuple) and len(frames) == 2
     assert all(
         isinstance(f, np.ndarray) and f.shape == (240, 320, 3) and f.dtype == np.uint8

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -28,7 +29,7 @@ def test_the_python_task_list_is_the_cores():
 
 @pytest.mark.parametrize("tid", TASKS)
 def test_task_makes_passes_check_env_and_is_bounded(tid):
-    env = gym.make(tid)
+    env: Any = gym.make(tid)
     assert env.unwrapped.config["task"] == tid
     space = env.observation_space
     assert float(space.high.max()) == 10.0 and float(space.low.min()) == -10.0
@@ -38,14 +39,14 @@ def test_task_makes_passes_check_env_and_is_bounded(tid):
     obs, info = env.reset(seed=0)
     for _ in range(40):
         obs, r, term, trunc, info = env.step(np.array([0.2, 0.0], dtype=np.float32))
-        assert obs in space and np.isfinite(r)
+        assert obs in space and np.isfinite(float(r))
         if term or trunc:
             break
     assert info["progress"] > 50.0
 
 
 def test_keywords_override_the_task():
-    env = gym.make("GripRace-TimeTrial-Oval-v0", max_time=5.0, reward={"spin": 3.0})
+    env: Any = gym.make("GripRace-TimeTrial-Oval-v0", max_time=5.0, reward={"spin": 3.0})
     cfg = env.unwrapped.config
     assert cfg["max_time"] == 5.0 and cfg["reward"]["spin"] == 3.0
     assert cfg["reward"]["progress"] == 0.01 and cfg["obs"]["normalize"] is True
@@ -54,7 +55,7 @@ def test_keywords_override_the_task():
 
 
 def test_grip_aware_task_draws_a_road_per_seed():
-    env = gym.make("GripRace-GripAware-v0")
+    env: Any = gym.make("GripRace-GripAware-v0")
     _, i1 = env.reset(seed=1)
     _, i2 = env.reset(seed=2)
     o3, i3 = env.reset(seed=1)
@@ -86,7 +87,7 @@ def test_sb3_vec_env_is_the_batch_with_same_step_autoreset():
     from griprace.sb3 import SB3VecEnv
 
     venv = SB3VecEnv("GripRace-TimeTrial-Oval-v0", num_envs=3, seed=7, max_time=0.5)
-    obs = venv.reset()
+    obs: Any = venv.reset()
     single = [gym.make("GripRace-TimeTrial-Oval-v0", max_time=0.5) for _ in range(3)]
     so = [e.reset(seed=7 + k)[0] for k, e in enumerate(single)]
     assert np.array_equal(obs, np.stack(so))

@@ -240,13 +240,10 @@ impl EnvConfig {
                 self.n_cars
             )));
         }
-        match (self.action_mode, self.car_model) {
-            (ActionMode::Actuator, ModelKind::PointMass) => {
-                return Err(Error::invalid(
-                    "action_mode \"actuator\" needs car_model \"single_track\" (use \"accel\" or \"target\" for the point mass)",
-                ));
-            }
-            _ => {}
+        if self.action_mode == ActionMode::Actuator && self.car_model == ModelKind::PointMass {
+            return Err(Error::invalid(
+                "action_mode \"actuator\" needs car_model \"single_track\" (use \"accel\" or \"target\" for the point mass)",
+            ));
         }
         if self.truth_per_episode && self.truth.with_seed(0).is_none() {
             return Err(Error::invalid(

@@ -473,7 +473,8 @@ class GripRaceEnv(gymnasium.Env[ObsArray, ActArray]):
         """How often car ``car``'s belief map was replaced (0 at construction)."""
         return int(self.core.belief_version(car))
 
-    def render(self) -> Frame | None:
+    # Gymnasium 1.2's Env.render returns a type variable (RenderFrame); 1.4's does not.
+    def render(self) -> Frame | None:  # type: ignore[override, unused-ignore]
         """The current frame for ``"rgb_array"`` (``(render_height, render_width, 3)`` uint8);
         ``"human"`` draws it into the window and returns None; ``None``: nothing, returns None."""
         if self.render_mode is None:

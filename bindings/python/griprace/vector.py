@@ -182,7 +182,8 @@ class GripRaceVecEnv(VectorEnv[BatchObs, BatchAct, np.ndarray]):
             raise in_use_error(e, "GripRaceVecEnv") from None
         return obs, reward, terminated, truncated, self._infos()
 
-    def render(self) -> tuple[Frame, ...] | None:
+    # Gymnasium 1.2's VectorEnv.render returns a type variable (RenderFrame); 1.4's does not.
+    def render(self) -> tuple[Frame, ...] | None:  # type: ignore[override, unused-ignore]
         """One frame per env for ``render_mode="rgb_array"`` (None without a render mode)."""
         if self.render_mode is None:
             return None
