@@ -31,7 +31,12 @@ if TYPE_CHECKING:  # annotations only: importlib.abc and typing cost tens of ms 
 _TARGET = "gymnasium.envs.registration"
 
 #: Same as ``griprace._register.SPECS`` (kept identical; the test-suite compares them).
-_TASK_IDS = ("GripRace-TimeTrial-Oval-v0", "GripRace-TimeTrial-Road-v0", "GripRace-GripAware-v0")
+_TASK_IDS = (
+    "GripRace-TimeTrial-Oval-v0",
+    "GripRace-TimeTrial-Road-v0",
+    "GripRace-Overtake-v0",
+    "GripRace-GripAware-v0",
+)
 SPECS: list[dict[str, Any]] = [
     {
         "id": env_id,

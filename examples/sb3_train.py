@@ -149,6 +149,7 @@ def summary(eps: list[dict[str, Any]]) -> dict[str, Any]:
         "lap_time_mean_s": float(np.mean(laps)) if laps else None,
         "lap_time_best_s": float(np.min(laps)) if laps else None,
         "return_mean": float(np.mean([e["return"] for e in eps])),
+        "distance_mean_m": float(np.mean([e["progress_m"] for e in eps])),
         "per_episode": eps,
     }
 
@@ -253,7 +254,8 @@ def main(argv: list[str] | None = None) -> None:
         s = result[who]
         print(
             f"{who:8s} laps {s['laps']:3d}  spins {s['spins']}/{s['episodes']}  "
-            f"lap time mean {s['lap_time_mean_s']}  best {s['lap_time_best_s']}"
+            f"lap time mean {s['lap_time_mean_s']}  best {s['lap_time_best_s']}  "
+            f"distance {s['distance_mean_m']:.0f} m"
         )
     try:
         import matplotlib

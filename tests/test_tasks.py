@@ -18,6 +18,22 @@ from griprace import _register
 TASKS = _register.TASK_IDS
 
 
+def lane_keeper(env: Any, v_ref: float = 50.0) -> Any:
+    """A simple law on the (normalised) observation: lateral acceleration from the curvature,
+    the offset and the heading, a speed hold; ``accel`` actions of the tasks."""
+    names = list(env.unwrapped.obs_names)
+    scales = np.asarray(env.unwrapped.obs_scales)
+    iv, ik, i_n, ih = (names.index(f"ego.{k}") for k in ("speed", "curvature", "n", "heading"))
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        x = obs * scales
+        v = x[iv]
+        ay = v * v * x[ik] - x[i_n] - 1.2 * v * np.sin(x[ih])
+        return np.clip([0.5 * (v_ref - v) / 12.0, ay / 25.0], -1, 1).astype(np.float32)
+
+    return act
+
+
 def test_the_python_task_list_is_the_cores():
     core = griprace._core.tasks()
     assert tuple(t[0] for t in core) == TASKS
@@ -37,12 +53,12 @@ def test_task_makes_passes_check_env_and_is_bounded(tid):
         warnings.simplefilter("error")  # check_env's warnings are failures here
         check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
-    for _ in range(40):
-        obs, r, term, trunc, info = env.step(np.array([0.2, 0.0], dtype=np.float32))
+    act = lane_keeper(env, 35.0)
+    for _ in range(100):
+        obs, r, term, trunc, info = env.step(act(obs))
         assert obs in space and np.isfinite(float(r))
-        if term or trunc:
-            break
-    assert info["progress"] > 50.0
+        assert not (term or trunc), info
+    assert info["progress"] > 150.0 and not info["spun"]
 
 
 def test_keywords_override_the_task():
@@ -64,9 +80,10 @@ def test_grip_aware_task_draws_a_road_per_seed():
     assert np.array_equal(o3, o4)
     # The look-ahead's belief θ (the true map here) varies along a lap.
     names = env.unwrapped.obs_names
-    thetas = []
+    act, o, thetas = lane_keeper(env, 35.0), o3, []
     for _ in range(100):
-        o, *_ = env.step(np.array([0.1, 0.0], dtype=np.float32))
+        o, _, term, trunc, _ = env.step(act(o))
+        assert not (term or trunc)
         thetas.extend(o[[k for k, n in enumerate(names) if "theta@" in n]])
     assert max(thetas) - min(thetas) > 0.1
 
@@ -111,3 +128,20 @@ def test_sb3_vec_env_is_the_batch_with_same_step_autoreset():
     for _ in range(4):  # 0.2 s of 0.05 s steps
         _, _, dones, infos = mon.step(np.zeros((2, 2), dtype=np.float32))
     assert dones.all() and all(i["episode"]["l"] == 4 for i in infos)
+
+
+def test_lidar_observation_option():
+    env: Any = gym.make(
+        "GripRace-TimeTrial-Oval-v0", obs={"lidar": {"beams": 1080, "fov": 4.712, "range": 100.0}}
+    )
+    names = env.unwrapped.obs_names
+    assert names[-1] == "lidar.1079" and sum(n.startswith("lidar.") for n in names) == 1080
+    assert env.observation_space.shape == (103 + 1080,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    scan = obs[-1080:]
+    assert np.all((scan >= 0.0) & (scan <= 1.0)) and scan.min() < 0.3  # normalised by the range
+    with pytest.raises(griprace.ConfigError, match=r"obs\.lidar\.fov"):
+        gym.make("GripRace-TimeTrial-Oval-v0", obs={"lidar": {"fov": 7.0}})

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gripmap::spec::MapSpec;
+use griprace_env_core::lidar::LidarConfig;
 use griprace_env_core::race_loop::ModelKind;
 use griprace_env_core::world::start::Jitter;
 
@@ -76,6 +77,10 @@ pub struct ObsOptions {
     /// observation space is then Box(-10, 10) with typical values within ±1 (default false:
     /// the raw units, Box(-1e6, 1e6)).
     pub normalize: bool,
+    /// A range sensor (none by default): `beams` distances [m] to the first track edge or car
+    /// over a `fov` centred on the heading, up to `range` (f1tenth_gym's scan is 1080 beams
+    /// over 270°); appended as `lidar.{k}` (beam 0 the rightmost), scaled by `range`.
+    pub lidar: Option<LidarConfig>,
 }
 
 impl Default for ObsOptions {
@@ -87,6 +92,7 @@ impl Default for ObsOptions {
             opponents: 2,
             opponent_range: 100.0,
             normalize: false,
+            lidar: None,
         }
     }
 }
@@ -130,6 +136,9 @@ pub struct EnvConfig {
     pub start: StartKind,
     /// Speed of a rolling start [m/s] (40).
     pub start_speed: f64,
+    /// The controlled car's place in the grid or rolling column (0: the front; `n_cars − 1`:
+    /// the back, the other cars ahead of it in their order).
+    pub start_slot: usize,
     /// Start perturbation drawn from the reset's seed, half-ranges: along s [m], across [m]
     /// and of the start speed [m/s] (2.5, 0.5, 2): each reset seed starts the cars elsewhere,
     /// and vector sub-environments (seeds `seed + k`) start differently. Zeros: the plain
@@ -179,6 +188,7 @@ impl Default for EnvConfig {
             max_laps: 2,
             start: StartKind::Rolling,
             start_speed: 40.0,
+            start_slot: 0,
             start_jitter: [2.5, 0.5, 2.0],
             opponent_period: 0.1,
             opponent_planner: PlannerConfig::default(),
@@ -267,6 +277,13 @@ impl EnvConfig {
             )));
         }
         check_range("start_speed", self.start_speed, 0.0, 120.0)?;
+        if self.start_slot >= self.n_cars {
+            return Err(Error::invalid(format!(
+                "start_slot = {} must lie in [0, n_cars - 1 = {}]",
+                self.start_slot,
+                self.n_cars - 1
+            )));
+        }
         self.jitter().validate()?;
         check_range("opponent_period", self.opponent_period, self.dt, 10.0)?;
         self.opponent_planner.validate()?;
@@ -290,6 +307,10 @@ impl EnvConfig {
             150.0,
         )?;
         check_range("obs.spacing", self.obs.spacing, 1e-3, 1e4)?;
+        if let Some(l) = &self.obs.lidar {
+            l.validate()
+                .map_err(|e| Error::invalid(format!("obs.{e}")))?;
+        }
         Ok(())
     }
 }

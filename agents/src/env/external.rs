@@ -10,7 +10,7 @@ use griprace_env_core::world::Command;
 
 use super::action::{AccelAid, ActionDecoder, ActionMode, Decoded};
 use super::config::ObsOptions;
-use super::{ObsFinish, obs_layout};
+use super::{LidarObs, ObsFinish, obs_layout};
 use crate::driver::PlannerAgent;
 use griprace_env_core::world::obs::ObsLayout;
 
@@ -47,6 +47,7 @@ pub struct ExternalDriver {
     policy: ActionFn,
     layout: ObsLayout,
     finish: ObsFinish,
+    lidar: Option<LidarObs>,
     names: Vec<String>,
     obs: Vec<f32>,
     decoder: ActionDecoder,
@@ -110,9 +111,11 @@ impl ExternalDriver {
             _ => {}
         }
         let (layout, names) = obs_layout(obs, privileged)?;
-        let finish = ObsFinish::new(&layout, privileged, obs.normalize, track);
+        let finish = ObsFinish::new(&layout, obs, privileged, track);
+        let lidar = LidarObs::new(track, obs.lidar.as_ref())?;
         Ok(ExternalDriver {
             finish,
+            lidar,
             name: name.to_string(),
             policy,
             obs: vec![0.0; names.len()],
@@ -158,7 +161,12 @@ impl Driver for ExternalDriver {
             Some(t0) => t - t0 + 0.5 * view.dt() >= self.period,
         };
         if due {
-            view.observe(&self.layout, &mut self.obs)?;
+            let beams = self.lidar.as_ref().map_or(0, LidarObs::beams);
+            let end = self.obs.len() - beams;
+            view.observe(&self.layout, &mut self.obs[..end])?;
+            if let Some(l) = &self.lidar {
+                l.scan(view, &mut self.obs[end..])?;
+            }
             self.finish.apply(&mut self.obs);
             let sig = view.signals();
             let info = DriverInfo {

@@ -30,6 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use griprace_env_core::error::{Error, Result};
 use griprace_env_core::gg::{Edge, GgLookup, GgTables};
 use griprace_env_core::gripmap::{GripMap, RefLine};
+use griprace_env_core::lidar::{Lidar, Obstacle};
 use griprace_env_core::race_loop::{Driver, DriverView, Held, RaceLoop};
 use griprace_env_core::track::Track;
 use griprace_env_core::vehicle::VehicleParams;
@@ -54,6 +55,7 @@ pub use config::{EnvConfig, ObsOptions, RewardWeights, StartKind};
 pub use external::{ActionFn, DriverInfo, ExternalDriver};
 pub use griprace_env_core::gg::av21_tables;
 pub use griprace_env_core::gripmap::spec::{MapSpec, ZoneSpec};
+pub use griprace_env_core::lidar::LidarConfig;
 pub use griprace_env_core::race_loop::ModelKind;
 pub use griprace_env_core::track::load_track;
 pub use reward::{RewardTerms, StepOutcome};
@@ -87,12 +89,16 @@ pub struct ObsFinish {
 }
 
 impl ObsFinish {
-    /// The finish of `layout` (plus the ground-truth block when `privileged`) on `track`.
-    pub fn new(layout: &ObsLayout, privileged: bool, normalize: bool, track: &Track) -> ObsFinish {
-        let scales = normalize.then(|| {
+    /// The finish of `layout` (plus the ground-truth block when `privileged`, then the lidar
+    /// of `obs`) on `track`, normalised when `obs.normalize`.
+    pub fn new(layout: &ObsLayout, obs: &ObsOptions, privileged: bool, track: &Track) -> ObsFinish {
+        let scales = obs.normalize.then(|| {
             let mut v = layout.scales(track.length(), track.max_half_width().max(1e-3));
             if privileged {
                 v.extend(GROUND_TRUTH_NAMES.iter().map(|_| 1.0));
+            }
+            if let Some(l) = &obs.lidar {
+                v.extend(std::iter::repeat_n(l.range, l.beams));
             }
             v.into_iter().map(|x| x as f32).collect()
         });
@@ -148,7 +154,63 @@ pub fn obs_layout(cfg: &ObsOptions, privileged: bool) -> Result<(ObsLayout, Vec<
     if privileged {
         names.extend(GROUND_TRUTH_NAMES.iter().map(|n| format!("truth.{n}")));
     }
+    if let Some(l) = &cfg.lidar {
+        names.extend((0..l.beams).map(|k| format!("lidar.{k}")));
+    }
     Ok((layout, names))
+}
+
+/// The observation's range sensor (`obs.lidar`): one [`Lidar`] on the track, shared by every
+/// car (it is immutable while it scans), and its scan of a car's surroundings.
+#[derive(Debug, Clone)]
+pub struct LidarObs {
+    lidar: Arc<Lidar>,
+}
+
+impl LidarObs {
+    /// The sensor of `cfg` on `track` (`None` without one). Errors: a bad config.
+    pub fn new(track: &Track, cfg: Option<&LidarConfig>) -> Result<Option<LidarObs>> {
+        cfg.map(|c| {
+            Ok(LidarObs {
+                lidar: Arc::new(Lidar::new(track, *c)?),
+            })
+        })
+        .transpose()
+    }
+
+    /// Floats of a scan.
+    pub fn beams(&self) -> usize {
+        self.lidar.beams()
+    }
+
+    /// Scans from the viewed car (at its pose: the track's heading plus the car's heading to
+    /// it) against the track edges and the other active cars' footprints into `out`
+    /// (`beams()` floats, metres).
+    pub fn scan(&self, view: &DriverView<'_>, out: &mut [f32]) -> Result<()> {
+        let track = view.track();
+        let at = |j: usize| {
+            let p = view.pose(j);
+            let w = track.to_world(p.s, p.n);
+            (w[0], w[1], track.sample(p.s).theta + p.heading)
+        };
+        let own = view.car();
+        let cars: Vec<Obstacle> = (0..view.n_cars())
+            .filter(|&j| j != own && view.active(j))
+            .map(|j| {
+                let (x, y, yaw) = at(j);
+                let (length, width) = view.footprint(j);
+                Obstacle {
+                    x,
+                    y,
+                    yaw,
+                    length,
+                    width,
+                }
+            })
+            .collect();
+        let (x, y, yaw) = at(own);
+        self.lidar.scan(x, y, yaw, &cars, out)
+    }
 }
 
 /// The driver of one car of the env: the caller's held command, or a planner agent (the
@@ -189,6 +251,7 @@ pub struct RaceEnv {
     world: World,
     layout: ObsLayout,
     finish: ObsFinish,
+    lidar: Option<LidarObs>,
     names: Vec<String>,
     n_controlled: usize,
     substeps: usize,
@@ -264,6 +327,7 @@ impl RaceEnv {
             seed: cfg.seed,
             start,
             start_jitter: cfg.jitter(),
+            start_slot: cfg.start_slot,
             ..WorldConfig::default()
         };
         let cars = (0..cfg.n_cars)
@@ -280,7 +344,8 @@ impl RaceEnv {
             .collect();
         let world = World::new(track.clone(), truth, Arc::new(gg.clone()), wcfg, cars)?;
         let (layout, names) = obs_layout(&cfg.obs, cfg.privileged)?;
-        let finish = ObsFinish::new(&layout, cfg.privileged, cfg.obs.normalize, &track);
+        let finish = ObsFinish::new(&layout, &cfg.obs, cfg.privileged, &track);
+        let lidar = LidarObs::new(&track, cfg.obs.lidar.as_ref())?;
         let acfg = AgentConfig {
             period: cfg.opponent_period,
             ..AgentConfig::default()
@@ -313,6 +378,7 @@ impl RaceEnv {
             world,
             layout,
             finish,
+            lidar,
             names,
             n_controlled,
             substeps,
@@ -466,10 +532,21 @@ impl RaceEnv {
 
     fn write_obs(&self, obs: &mut [f32]) -> Result<()> {
         let (d, base) = (self.obs_dim(), self.layout.len());
+        let truth_end = if self.cfg.privileged {
+            base + GROUND_TRUTH_NAMES.len()
+        } else {
+            base
+        };
         for (i, row) in obs.chunks_mut(d).enumerate() {
             self.world.observe(i, &self.layout, &mut row[..base])?;
             if self.cfg.privileged {
-                self.world.ground_truth(i, &mut row[base..])?;
+                self.world.ground_truth(i, &mut row[base..truth_end])?;
+            }
+            if let Some(l) = &self.lidar {
+                l.scan(
+                    &DriverView::new(&self.world, i, false)?,
+                    &mut row[truth_end..],
+                )?;
             }
             self.finish.apply(row);
         }

@@ -17,6 +17,9 @@
 //!   policy spins within a second; an acceleration action has the same meaning at every speed,
 //!   and asking for more than the true grip still makes the car slide and spin.
 //! - **The normalised observation** (`obs.normalize`): every float in ±10 and near ±1.
+//! - **A fixed time, no lap limit**: the return is the distance driven in `max_time` (0.01 per
+//!   metre), so it grows with the speed; with a lap limit, two slow laps earn what two fast ones
+//!   do.
 //! - **A spin costs 10** (the progress of 1 km) and ends the episode; the progress reward is
 //!   0.01 per metre as in `GripRace-v0`. With `GripRace-v0`'s 100 per spin, standing still is
 //!   what a standard algorithm learns first.
@@ -54,30 +57,48 @@ const COMMON: &str = r#"{
 pub const TASKS: &[Task] = &[
     Task {
         id: "GripRace-TimeTrial-Oval-v0",
-        summary: "Alone on the Las Vegas oval: two flying laps as fast as the grippy racing line \
-                  (θ 1, dusty 0.65 outside) allows, without spinning.",
+        summary: "Alone on the Las Vegas oval for 80 s: as far as the grippy racing line (θ 1, \
+                  dusty 0.65 outside) allows, without spinning or leaving the track.",
         options: r#"{
             "track": "lvms_oval",
             "n_cars": 1,
             "obs": {"opponents": 0},
             "start": "rolling",
             "start_speed": 40.0,
-            "max_laps": 2,
-            "max_time": 90.0
+            "max_laps": 0,
+            "max_time": 80.0
         }"#,
     },
     Task {
         id: "GripRace-TimeTrial-Road-v0",
-        summary: "Alone on the 4.2 km road course with elevation (hairpin, crest, dip): one lap \
-                  as fast as possible without spinning.",
+        summary: "Alone on the 4.2 km road course with elevation (hairpin, crest, dip) for 120 s: \
+                  as far as possible without spinning or leaving the track.",
         options: r#"{
             "track": "road_course",
             "n_cars": 1,
             "obs": {"opponents": 0, "lookahead": 12, "spacing": 10.0},
             "start": "rolling",
             "start_speed": 25.0,
-            "max_laps": 1,
-            "max_time": 200.0
+            "max_laps": 0,
+            "max_time": 120.0
+        }"#,
+    },
+    Task {
+        id: "GripRace-Overtake-v0",
+        summary: "Start last of three on the oval behind two cars of the GripMap-informed \
+                  planner held to 60 m/s: pass them (the outside is dusty, θ 0.65) and go as far \
+                  as possible in 60 s without contact or spin.",
+        options: r#"{
+            "track": "lvms_oval",
+            "n_cars": 3,
+            "start": "rolling",
+            "start_speed": 45.0,
+            "start_slot": 2,
+            "opponent_model": "point_mass",
+            "opponent_planner": {"v_max": 60.0},
+            "obs": {"opponents": 2, "opponent_range": 100.0},
+            "max_laps": 0,
+            "max_time": 60.0
         }"#,
     },
     Task {
@@ -94,8 +115,8 @@ pub const TASKS: &[Task] = &[
             "obs": {"opponents": 0, "lookahead": 12, "spacing": 12.5},
             "start": "rolling",
             "start_speed": 40.0,
-            "max_laps": 2,
-            "max_time": 90.0
+            "max_laps": 0,
+            "max_time": 80.0
         }"#,
     },
 ];

@@ -382,3 +382,104 @@ fn truth_per_episode_draws_a_new_road_per_seed() {
     let mut again = RaceEnv::new(cfg, 1).unwrap();
     assert_eq!(map_of(&mut again, Some(5), &mut obs), (s1, m1));
 }
+
+/// `start_slot` puts the controlled car at the back of the rolling column, the others ahead of
+/// it in their order.
+#[test]
+fn start_slot_moves_the_controlled_car_back() {
+    let cfg = EnvConfig {
+        n_cars: 3,
+        start_slot: 2,
+        start_jitter: [0.0; 3],
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg.clone(), 1).unwrap();
+    let mut obs = vec![0.0f32; env.obs_dim()];
+    env.reset(Some(0), &mut obs).unwrap();
+    let track = env.world().track().clone();
+    let ahead = |a: usize, b: usize| {
+        let (sa, sb) = (env.world().car(a).pose().s, env.world().car(b).pose().s);
+        let d = (sa - sb).rem_euclid(track.length());
+        d > 0.0 && d < 0.5 * track.length()
+    };
+    assert!(
+        ahead(1, 0) && ahead(2, 0) && ahead(1, 2),
+        "car 0 is not last"
+    );
+    let bad = EnvConfig {
+        start_slot: 3,
+        ..cfg
+    };
+    let e = RaceEnv::new(bad, 1).unwrap_err().to_string();
+    assert!(e.contains("start_slot"), "{e}");
+}
+
+/// `obs.lidar` appends a scan: the beams' names, their scale (the range) when normalised, a car
+/// ahead seen at its distance, and a bad config named.
+#[test]
+fn lidar_observation_sees_the_edges_and_the_car_ahead() {
+    use griprace_agents::env::{LidarConfig, ObsOptions};
+    let lidar = LidarConfig {
+        beams: 181,
+        fov: std::f64::consts::PI,
+        range: 80.0,
+    };
+    let cfg = EnvConfig {
+        n_cars: 2,
+        start_slot: 1,
+        start_jitter: [0.0; 3],
+        obs: ObsOptions {
+            lidar: Some(lidar),
+            normalize: true,
+            ..ObsOptions::default()
+        },
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg.clone(), 1).unwrap();
+    let names = env.obs_names().to_vec();
+    let first = names.iter().position(|n| n == "lidar.0").unwrap();
+    assert_eq!(names.len() - first, 181);
+    assert_eq!(names.last().unwrap(), "lidar.180");
+    assert!(env.obs_scales()[first..].iter().all(|&k| k == 80.0));
+    let mut obs = vec![0.0f32; env.obs_dim()];
+    env.reset(Some(0), &mut obs).unwrap();
+    let scan: Vec<f32> = obs[first..].iter().map(|x| x * 80.0).collect();
+    // The beam towards the car ahead's centre ends on its body: at most its half diagonal
+    // (about 2.7 m) short of the centre; every beam reads within the range.
+    let w = env.world();
+    let track = w.track();
+    let at = |j: usize| {
+        let p = w.car(j).pose();
+        let q = track.to_world(p.s, p.n);
+        (q[0], q[1], track.sample(p.s).theta + p.heading)
+    };
+    let ((x0, y0, yaw0), (x1, y1, _)) = (at(0), at(1));
+    let d = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+    let bearing = ((y1 - y0).atan2(x1 - x0) - yaw0 + std::f64::consts::PI)
+        .rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    let k =
+        ((bearing + std::f64::consts::FRAC_PI_2) / (std::f64::consts::PI / 180.0)).round() as usize;
+    let hit = scan[k] as f64;
+    assert!(
+        hit <= d && hit >= d - 2.8,
+        "beam {k} towards the car {d:.2} m away reads {hit:.2} m"
+    );
+    assert!(scan.iter().all(|d| (0.0..=80.0).contains(d)));
+    // Sideways (beams 0 and 180) the track edges are near (the oval is 15-20 m wide).
+    assert!(
+        scan[0] < 25.0 && scan[180] < 25.0,
+        "{} {}",
+        scan[0],
+        scan[180]
+    );
+    let bad = EnvConfig {
+        obs: ObsOptions {
+            lidar: Some(LidarConfig { beams: 0, ..lidar }),
+            ..ObsOptions::default()
+        },
+        ..cfg
+    };
+    let e = RaceEnv::new(bad, 1).unwrap_err().to_string();
+    assert!(e.contains("obs.lidar.beams"), "{e}");
+}

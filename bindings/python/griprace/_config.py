@@ -16,6 +16,7 @@ __all__ = [
     "ActionMode",
     "EnvOptions",
     "FileSpec",
+    "LidarConfig",
     "MapSpec",
     "ModelKind",
     "ObsOptions",
@@ -170,11 +171,28 @@ class FileSpec(TypedDict):
 MapSpec: TypeAlias = UniformSpec | PlateauSpec | RandomFieldSpec | FileSpec
 
 
+class LidarConfig(TypedDict, total=False):
+    """The sensor's options."""
+
+    #: Number of beams, in ``1..=4096``. Default: ``1080``.
+    beams: int
+    #: Field of view centred on the heading [rad], in ``(0, 2π]`` (default 3π/2, 270°). Default:
+    #: ``4.71238898038469``.
+    fov: float
+    #: Largest distance reported [m], in ``(0, 1000]``. Default: ``100.0``.
+    range: float
+
+
 class ObsOptions(TypedDict, total=False):
     """What the observation holds (see ``griprace_env_core::world::obs``)."""
 
     #: Lateral offsets of the look-ahead's belief θ [m]. Default: ``[-4.0, 0.0, 4.0]``.
     lateral_offsets: list[float]
+    #: A range sensor (none by default): ``beams`` distances [m] to the first track edge or car over
+    #: a ``fov`` centred on the heading, up to ``range`` (f1tenth_gym's scan is 1080 beams over
+    #: 270°); appended as ``lidar.{k}`` (beam 0 the rightmost), scaled by ``range``. Default:
+    #: ``None``.
+    lidar: LidarConfig | None
     #: Look-ahead points. Default: ``10``.
     lookahead: int
     #: Divide every float by its documented scale (the track's length and half width, the
@@ -328,6 +346,9 @@ class EnvOptions(TypedDict, total=False):
     #: sub-environments (seeds ``seed + k``) start differently. Zeros: the plain grid or rolling
     #: start. Default: ``[2.5, 0.5, 2.0]``.
     start_jitter: list[float]
+    #: The controlled car's place in the grid or rolling column (0: the front; ``n_cars − 1``: the
+    #: back, the other cars ahead of it in their order). Default: ``0``.
+    start_slot: int
     #: Speed of a rolling start [m/s]. Default: ``40.0``.
     start_speed: float
     #: End-speed range of the ``target`` actions [m/s]. Default: ``[20.0, 95.0]``.

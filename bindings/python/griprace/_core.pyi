@@ -29,6 +29,7 @@ __all__ = [
     "builtin_drivers",
     "builtin_scenarios",
     "scenario_info",
+    "tasks",
     "builtin_tracks",
     "render_png",
     "load_gg",

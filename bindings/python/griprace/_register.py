@@ -21,6 +21,7 @@ ENV_ID = "GripRace-v0"
 TASK_IDS: tuple[str, ...] = (
     "GripRace-TimeTrial-Oval-v0",
     "GripRace-TimeTrial-Road-v0",
+    "GripRace-Overtake-v0",
     "GripRace-GripAware-v0",
 )
 

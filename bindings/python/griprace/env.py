@@ -57,8 +57,9 @@ Two floats in ``[-1, 1]`` (a NaN, a value outside the range or a wrong shape rai
 
 - ``"actuator"`` (needs ``car_model="single_track"``): ``[steer, drive]``, steering angle
   ``steer · δ_max`` (positive left), throttle ``max(drive, 0)``, brake ``max(-drive, 0)``.
-- ``"accel"`` (needs ``car_model="point_mass"``): ``[a_x, a_y]`` times ``accel_scale`` m/s²
-  (longitudinal, lateral).
+- ``"accel"`` (either car): ``[a_x, a_y]`` times ``accel_scale`` m/s² (longitudinal, lateral);
+  the single-track car gets them through an aid that steers and works the pedals every world
+  step, knowing nothing of the grip (docs/env.md).
 - ``"target"`` (either car): ``[offset, speed]``, a goal for the car's own planner and
   tracker: ``offset`` spans the track at the car (-1 right edge, +1 left edge), ``speed`` maps
   linearly onto ``target_speed`` m/s; the planner picks the feasible candidate nearest to it.
@@ -163,7 +164,13 @@ for cars within ``opponent_range`` metres (100.0); ``normalize`` (false) divides
 its scale (see Observations). ``privileged`` (false) appends the ground truth (true θ, true
 utilisation, …), for teachers, critics and baselines.
 
-``seed`` (0) is the seed of the first unseeded reset.
+``seed`` (0) is the seed of the first unseeded reset; with ``truth_per_episode`` (false) and a
+``random_field`` truth it also draws each episode's ground truth (its seed is
+``info["truth_seed"]`` at reset).
+
+Tasks. ``task`` (none) starts the options from a versioned preset made to be learned as it
+is, e.g. ``"GripRace-TimeTrial-Oval-v0"``; the other keywords override it. Each task id is also
+registered: ``gym.make("GripRace-GripAware-v0")``. See docs/tasks.md.
 
 Two keywords are not core options: ``render_mode`` and the frame size ``render_width`` ×
 ``render_height`` (600 × 450).
@@ -172,7 +179,8 @@ Version History
 ===============
 
 * v0: the environment as first released. Later additions leave its default behaviour as it
-  was: the normalised observation (``obs={"normalize": True}``, off by default).
+  was: the normalised observation (``obs={"normalize": True}``, off by default); ``accel``
+  actions for the single-track car; the ``task`` presets; ``truth_per_episode``.
 """
 
 from __future__ import annotations

@@ -83,6 +83,10 @@ pub struct WorldConfig {
     pub start: start::StartConfig,
     /// Seeded perturbation of grid and rolling starts (none by default).
     pub start_jitter: start::Jitter,
+    /// The grid or rolling slot of car 0 (0, the front, by default): car `i` takes slot
+    /// `(start_slot + i) mod n`, so `n − 1` starts car 0 at the back and the others ahead of it
+    /// in their order. Other starts ignore it.
+    pub start_slot: usize,
 }
 
 impl Default for WorldConfig {
@@ -94,6 +98,7 @@ impl Default for WorldConfig {
             race: race::RaceConfig::default(),
             start: start::StartConfig::default(),
             start_jitter: start::Jitter::default(),
+            start_slot: 0,
         }
     }
 }
@@ -306,6 +311,10 @@ impl World {
             self.cfg
                 .start_jitter
                 .apply(&self.track, &mut placements, &mut self.rng);
+            let n = placements.len();
+            if n > 0 {
+                placements.rotate_left(self.cfg.start_slot % n);
+            }
         }
         for (slot, p) in self.slots.iter_mut().zip(&placements) {
             start::apply(&mut slot.car, p, &self.track);
