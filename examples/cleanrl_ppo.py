@@ -167,10 +167,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
             for t in reversed(range(steps)):
                 nv = next_value if t == steps - 1 else val_b[t + 1]
                 nv = torch.where(end_b[t] > 0, boot_b[t], nv)
+                # (An autoreset step t + 1 always follows an ended step t, so `end_b` alone cuts.)
                 cut = torch.where(end_b[t] > 0, 0.0, 1.0)
-                if t < steps - 1:
-                    cut = cut * valid_b[t + 1]
-                    nv = torch.where(valid_b[t + 1] > 0, nv, boot_b[t])
                 delta = rew_b[t] + a.gamma * nv - val_b[t]
                 last = delta + a.gamma * a.gae_lambda * cut * last
                 adv[t] = last

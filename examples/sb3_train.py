@@ -65,7 +65,7 @@ class Curve(BaseCallback):
         self.path, self.every, self.eval_env = path, every, eval_env
         self.best = -float("inf")
         self.rows: list[dict[str, float]] = []
-        self._eps: list[tuple[float, float, bool, float]] = []
+        self._eps: list[tuple[float, float, bool]] = []
         self._next = every
         self._t0 = time.perf_counter()
 
@@ -73,8 +73,8 @@ class Curve(BaseCallback):
         for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
             ep = info.get("episode")
             if done and ep is not None:
-                spun = not info.get("TimeLimit.truncated", False)
-                self._eps.append((float(ep["r"]), float(ep["l"]), spun, 0.0))
+                ended_early = not info.get("TimeLimit.truncated", False)  # spin or off track
+                self._eps.append((float(ep["r"]), float(ep["l"]), ended_early))
         if self.num_timesteps >= self._next:
             self._next += self.every
             self._flush()

@@ -98,7 +98,6 @@ def test_accel_mode_drives_the_single_track_car_in_python():
 
 def test_sb3_vec_env_is_the_batch_with_same_step_autoreset():
     need("stable_baselines3")
-    from stable_baselines3.common.env_checker import check_env as sb3_check  # noqa: F401
     from stable_baselines3.common.vec_env import VecMonitor
 
     from griprace.sb3 import SB3VecEnv
@@ -145,3 +144,17 @@ def test_lidar_observation_option():
     assert np.all((scan >= 0.0) & (scan <= 1.0)) and scan.min() < 0.3  # normalised by the range
     with pytest.raises(griprace.ConfigError, match=r"obs\.lidar\.fov"):
         gym.make("GripRace-TimeTrial-Oval-v0", obs={"lidar": {"fov": 7.0}})
+
+
+def test_sb3_module_without_stable_baselines3_says_what_to_install(monkeypatch):
+    # A plain `pip install griprace` has no Stable-Baselines3: griprace imports, griprace.sb3
+    # names the package to install.
+    import importlib
+    import sys
+
+    cached = [m for m in sys.modules if m == "griprace.sb3" or m.startswith("stable_baselines3")]
+    for name in cached:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    with pytest.raises(ImportError, match="pip install stable-baselines3"):
+        importlib.import_module("griprace.sb3")

@@ -94,5 +94,5 @@ def test_rllib_multi_agent_ppo_smoke_on_local_ray(tmp_path):
     rows = _curve(out / "curve.csv")
     assert [r["iteration"] for r in rows] == [1.0, 2.0]
     assert rows[-1]["env_steps"] >= 800
-    assert np.isfinite(rows[-1]["return_mean"])
+    assert np.isfinite(rows[0]["return_mean"]) and np.isfinite(rows[-1]["return_mean"])
     assert rows[0]["return_mean"] != rows[-1]["return_mean"]

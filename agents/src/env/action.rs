@@ -101,8 +101,8 @@ impl ActionDecoder {
 /// inner loop on the measured lateral acceleration (which makes up for the tyres' slip), the
 /// pedals from the longitudinal force balance (inertia, drag, rolling resistance) against the
 /// drive and brake limits. It knows nothing of the grip: what the car may ask of the road is
-/// the policy's decision, not the aid's. (The tracker's Pacejka inversion would cost 15× the
-/// world step; the kinematic one costs a fraction of it.)
+/// the policy's decision, not the aid's. (The tracker's Pacejka inversion, tried first, made an
+/// env step an order of magnitude slower; the kinematic one is a few operations.)
 #[derive(Debug, Clone)]
 pub struct AccelAid {
     tracker: SingleTrackTracker,

@@ -160,9 +160,7 @@ class SB3VecEnv(VecEnv):
     def _attr(self, name: str) -> Any:
         if name == "render_mode":
             return "rgb_array"
-        if name in ("obs_names", "config"):
-            return getattr(self, name)
-        if name in ("observation_space", "action_space"):
+        if name in ("obs_names", "config", "observation_space", "action_space"):
             return getattr(self, name)
         raise AttributeError(f"SB3VecEnv has no attribute {name!r}")
 
