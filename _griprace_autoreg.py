@@ -36,6 +36,7 @@ _TASK_IDS = (
     "GripRace-TimeTrial-Road-v0",
     "GripRace-Overtake-v0",
     "GripRace-GripAware-v0",
+    "GripRace-GripAware-v1",
 )
 SPECS: list[dict[str, Any]] = [
     {

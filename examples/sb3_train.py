@@ -11,7 +11,9 @@ return during training), ``eval.json`` (the final and the best policy's laps, la
 spins on ``--eval-episodes`` seeded episodes, beside the built-in planner's on the same task and
 seeds, and the training's wall time, env steps per second and the fraction of it spent in the
 env). ``--blind`` replaces the belief θ in the observation by a constant (a uniform belief map of
-the task's mean θ): the grip-aware task's control policy.
+the task's mean θ): the grip-aware task's control policy. ``--planner-belief-scales 1 0.9 0.8``
+evaluates the planner also with its belief scaled (``belief_scale``: a margin to the grip it
+believes); ``--eval-only`` evaluates the policies saved in ``--out`` again, without training.
 """
 
 from __future__ import annotations
@@ -166,6 +168,20 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--max-time", type=float, default=None, help="override the task's max_time [s]")
     p.add_argument("--out", type=Path, default=Path("runs/sb3"))
+    p.add_argument(
+        "--planner-belief-scales",
+        type=float,
+        nargs="+",
+        default=[1.0],
+        help="the planner baseline's belief_scale values (the first one is `planner`)",
+    )
+    p.add_argument("--eval-only", action="store_true", help="evaluate the saved policies again")
+    p.add_argument(
+        "--init-from",
+        type=Path,
+        default=None,
+        help="start from this saved model (a second training phase; --lr anneals anew)",
+    )
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     extra: dict[str, Any] = {"belief": blind_belief(a.env)} if a.blind else {}
@@ -211,13 +227,22 @@ def main(argv: list[str] | None = None) -> None:
             device="cpu",
             verbose=0,
         )
+    if a.init_from is not None:
+        model.set_parameters(str(a.init_from), exact_match=True, device="cpu")
     env = gym.make(a.env, **extra)
-    curve = Curve(a.out / "curve.csv", every=max(a.steps // 40, 2048), eval_env=env)
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=a.steps, callback=curve)
-    wall = time.perf_counter() - t0
-    curve._flush()
-    model.save(a.out / "model.zip")
+    if a.eval_only:
+        model = type(model).load(a.out / "model.zip", device="cpu")
+        trained = json.loads((a.out / "eval.json").read_text())
+        wall, env_time = trained["wall_s"], trained["env_time_fraction"] * trained["wall_s"]
+    else:
+        curve = Curve(a.out / "curve.csv", every=max(a.steps // 40, 2048), eval_env=env)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=a.steps, callback=curve)
+        wall = time.perf_counter() - t0
+        env_time = raw.env_time
+        curve._flush()
+        model.save(a.out / "model.zip")
+        plot(a, curve.rows)
 
     def evaluate(m: Any) -> dict[str, Any]:
         return summary(
@@ -229,11 +254,13 @@ def main(argv: list[str] | None = None) -> None:
 
     policy = evaluate(model)
     best = evaluate(type(model).load(a.out / "best.zip", device="cpu"))
-    planner_env = gym.make(a.env, action_mode="target", **extra)
     top = np.array([0.0, 1.0], dtype=np.float32)  # the centre (racing) line, top speed
-    planner = summary(
-        [episode(planner_env, lambda o: top, 10_000 + k) for k in range(a.eval_episodes)]
-    )
+    planners = {}
+    for k_b in a.planner_belief_scales:
+        planner_env = gym.make(a.env, action_mode="target", belief_scale=k_b, **extra)
+        planners[str(k_b)] = summary(
+            [episode(planner_env, lambda o: top, 10_001 + k) for k in range(a.eval_episodes)]
+        )
     result = {
         "env": a.env,
         "algo": a.algo,
@@ -243,28 +270,35 @@ def main(argv: list[str] | None = None) -> None:
         "num_envs": n_envs,
         "wall_s": wall,
         "env_steps_per_s": model.num_timesteps / wall,
-        "env_time_fraction": raw.env_time / wall,
+        "env_time_fraction": env_time / wall,
         "policy": policy,
         "best": best,
-        "planner": planner,
+        "planner": planners[str(a.planner_belief_scales[0])],
+        "planner_by_belief_scale": planners,
     }
     (a.out / "eval.json").write_text(json.dumps(result, indent=1))
-    print(json.dumps({k: v for k, v in result.items() if k not in ("policy", "best", "planner")}))
-    for who in ("policy", "best", "planner"):
-        s = result[who]
+    skip = ("policy", "best", "planner", "planner_by_belief_scale")
+    print(json.dumps({k: v for k, v in result.items() if k not in skip}))
+    rows = [("policy", policy), ("best", best)]
+    rows += [(f"planner (belief_scale {k_b})", planners[k_b]) for k_b in planners]
+    for who, s in rows:
         print(
             f"{who:8s} laps {s['laps']:3d}  spins {s['spins']}/{s['episodes']}  "
             f"lap time mean {s['lap_time_mean_s']}  best {s['lap_time_best_s']}  "
             f"distance {s['distance_mean_m']:.0f} m"
         )
+
+
+def plot(a: argparse.Namespace, rows: list[dict[str, Any]]) -> None:
+    """``curve.png`` from the curve's rows (skipped without matplotlib)."""
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        x = [r["env_steps"] for r in curve.rows]
-        y = [r["return_mean"] for r in curve.rows]
+        x = [r["env_steps"] for r in rows]
+        y = [r["return_mean"] for r in rows]
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.plot(x, y, marker=".")
         ax.set_xlabel("env steps")

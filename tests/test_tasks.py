@@ -70,13 +70,14 @@ def test_keywords_override_the_task():
         griprace.GripRaceEnv(task="GripRace-Nope-v0")
 
 
-def test_grip_aware_task_draws_a_road_per_seed():
-    env: Any = gym.make("GripRace-GripAware-v0")
+@pytest.mark.parametrize("tid", ["GripRace-GripAware-v0", "GripRace-GripAware-v1"])
+def test_grip_aware_task_draws_a_road_per_seed(tid):
+    env: Any = gym.make(tid)
     _, i1 = env.reset(seed=1)
     _, i2 = env.reset(seed=2)
     o3, i3 = env.reset(seed=1)
     assert i1["truth_seed"] != i2["truth_seed"] and i1["truth_seed"] == i3["truth_seed"]
-    o4, _ = gym.make("GripRace-GripAware-v0").reset(seed=1)
+    o4, _ = gym.make(tid).reset(seed=1)
     assert np.array_equal(o3, o4)
     # The look-ahead's belief θ (the true map here) varies along a lap.
     names = env.unwrapped.obs_names
@@ -86,6 +87,14 @@ def test_grip_aware_task_draws_a_road_per_seed():
         assert not (term or trunc)
         thetas.extend(o[[k for k, n in enumerate(names) if "theta@" in n]])
     assert max(thetas) - min(thetas) > 0.1
+
+
+def test_belief_scale_scales_the_believed_theta():
+    env: Any = gym.make("GripRace-GripAware-v1", belief_scale=0.8)
+    _, info = env.reset(seed=3)
+    assert info["theta_belief"] == pytest.approx(0.8 * info["theta_true"], rel=1e-6)
+    with pytest.raises(griprace.ConfigError, match="belief_scale"):
+        gym.make("GripRace-GripAware-v1", belief_scale=3.0)
 
 
 def test_accel_mode_drives_the_single_track_car_in_python():

@@ -28,6 +28,12 @@
 //! A beam reads the distance from the sensor to its first hit among both edges of the whole
 //! track and the cars given, or `range` when nothing lies within `range`.
 //!
+//! The edges are simplified (Ramer–Douglas–Peucker): of the polyline through the nodes, only
+//! the vertices needed to keep every point of it within [`EDGE_TOLERANCE`] (1 cm) of the
+//! sensor's edge, with segments of at most 8 m (a straight of the oval is then a few segments,
+//! not one per metre of node spacing). `Lidar::with_edge_tolerance(track, cfg, 0.0)` keeps
+//! every node.
+//!
 //! # Algorithm
 //!
 //! A ray–segment intersection per beam and segment (the textbook one: for a segment `q + u·e`,
@@ -208,6 +214,65 @@ impl Simd {
     }
 }
 
+/// The default tolerance of the edges' simplification [m]: every point of a track edge's
+/// polyline through the nodes is within it of the sensor's edge (see the [module docs](self)).
+pub const EDGE_TOLERANCE: f64 = 0.01;
+
+/// The longest segment the simplification of the edges makes [m] (a long one would widen
+/// the range cull and the chunks' bounding circles).
+const MAX_EDGE_SEGMENT: f64 = 8.0;
+
+/// The closed polyline `p` (the last point repeating the first) simplified by Ramer–Douglas–
+/// Peucker (U. Ramer, "An iterative procedure for the polygonal approximation of plane curves",
+/// 1972): the points kept are a subsequence of `p` with its first and last point, every
+/// dropped point within `tol` of the segment that replaces it, and no segment longer than
+/// `max_len` unless its two points were neighbours. `tol = 0` keeps every point. (Written
+/// here: a few lines against a geometry crate's whole stack.)
+fn simplify(p: &[[f64; 2]], tol: f64, max_len: f64) -> Vec<[f64; 2]> {
+    let n = p.len();
+    if tol <= 0.0 || n <= 2 {
+        return p.to_vec();
+    }
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
+    // Split the loop in two at its middle, so no span starts and ends at the same point.
+    keep[n / 2] = true;
+    let mut stack = vec![(0, n / 2), (n / 2, n - 1)];
+    while let Some((a, b)) = stack.pop() {
+        if b <= a + 1 {
+            continue;
+        }
+        let (q, e) = (p[a], [p[b][0] - p[a][0], p[b][1] - p[a][1]]);
+        let e2 = e[0] * e[0] + e[1] * e[1];
+        let mut far = (0.0, a);
+        for (i, v) in p.iter().enumerate().take(b).skip(a + 1) {
+            // The distance to the segment (not its line).
+            let (dx, dy) = (v[0] - q[0], v[1] - q[1]);
+            let u = if e2 > 0.0 {
+                ((dx * e[0] + dy * e[1]) / e2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let d = (dx - u * e[0]).hypot(dy - u * e[1]);
+            if d > far.0 {
+                far = (d, i);
+            }
+        }
+        if far.0 > tol || e2 > max_len * max_len {
+            let m = if far.0 > tol { far.1 } else { (a + b) / 2 };
+            keep[m] = true;
+            stack.push((a, m));
+            stack.push((m, b));
+        }
+    }
+    p.iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(v, _)| *v)
+        .collect()
+}
+
 /// Segments per block of a scan's vector passes.
 const BLOCK: usize = 64;
 /// Segments per chunk, the unit of the scan's culling by bounding circles.
@@ -231,10 +296,12 @@ pub struct Lidar {
     period: f64,
     /// The widening of every beam interval, in beam-index units.
     pad: f64,
-    /// The edge vertices: the left edge's `N + 1` (the last repeats the first), then the right
-    /// edge's. Segment `i` runs from vertex `i` to `i + 1`; `i = N` is not a segment.
+    /// The edge vertices: the left edge's `L + 1` (the last repeats the first), then the right
+    /// edge's. Segment `i` runs from vertex `i` to `i + 1`; `i = L` is not a segment.
     vx: Vec<f64>,
     vy: Vec<f64>,
+    /// `L`: the left edge's last vertex.
+    gap: usize,
     /// `(range + longest edge segment)²`: a segment with an endpoint farther away is out of range.
     cull2: f64,
     /// Grid origin (corner of cell (0, 0)) [m].
@@ -255,10 +322,23 @@ pub struct Lidar {
 }
 
 impl Lidar {
-    /// A lidar for `track` with the options `cfg` (validated): projects the edges, indexes them
-    /// and precomputes the beams.
+    /// A lidar for `track` with the options `cfg` (validated): projects the edges, simplifies
+    /// them within [`EDGE_TOLERANCE`], indexes them and precomputes the beams.
     pub fn new(track: &Track, cfg: LidarConfig) -> Result<Lidar> {
+        Lidar::with_edge_tolerance(track, cfg, EDGE_TOLERANCE)
+    }
+
+    /// [`Lidar::new`] with the edges simplified within `tolerance` [m] instead (0: an edge vertex
+    /// at every track node). Errors: a bad config, a tolerance that is not finite and in
+    /// `[0, 1]`.
+    pub fn with_edge_tolerance(track: &Track, cfg: LidarConfig, tolerance: f64) -> Result<Lidar> {
         cfg.validate()?;
+        if !(tolerance.is_finite() && (0.0..=1.0).contains(&tolerance)) {
+            return Err(Error::config(
+                "lidar",
+                format!("edge tolerance = {tolerance} m must be finite and in [0, 1]"),
+            ));
+        }
         let (beta0, delta) = cfg.first_and_spacing();
         let b = cfg.beams;
         let (dir_x, dir_y): (Vec<f64>, Vec<f64>) = (0..b)
@@ -271,24 +351,34 @@ impl Lidar {
         // The arctangent's error, and a margin for the rounding of the pair test (far below).
         let pad = (ATAN_MAX_ERR + 1e-9) * inv_delta;
 
-        // The projected edges.
+        // The projected edges, simplified.
         let s = &track.nodes().s;
-        let n = s.len() - 1;
-        let mut vx = Vec::with_capacity(2 * (n + 1));
-        let mut vy = Vec::with_capacity(2 * (n + 1));
+        let (mut vx, mut vy) = (Vec::new(), Vec::new());
+        let mut gap = 0;
         for right in [false, true] {
-            for &si in s {
-                let w = if right {
-                    track.w_right(si)
-                } else {
-                    track.w_left(si)
-                };
-                let p = track.to_world(si, w);
+            let edge: Vec<[f64; 2]> = s
+                .iter()
+                .map(|&si| {
+                    let w = if right {
+                        track.w_right(si)
+                    } else {
+                        track.w_left(si)
+                    };
+                    let p = track.to_world(si, w);
+                    [p[0], p[1]]
+                })
+                .collect();
+            for p in simplify(&edge, tolerance, MAX_EDGE_SEGMENT) {
                 vx.push(p[0]);
                 vy.push(p[1]);
             }
+            if !right {
+                gap = vx.len() - 1;
+            }
         }
-        let segments = || (0..n).chain(n + 1..2 * n + 1);
+        let n = gap;
+        let n_vertices = vx.len();
+        let segments = || (0..n).chain(n + 1..n_vertices - 1);
         let mut seg_max = 0.0f64;
         for i in segments() {
             seg_max = seg_max.max((vx[i + 1] - vx[i]).hypot(vy[i + 1] - vy[i]));
@@ -302,8 +392,8 @@ impl Lidar {
         // Covers the rounding of every distance below (coordinates are at most 1e7 m).
         let slack = 1e-6 + 1e-9 * (range + (xmax - xmin).max(ymax - ymin));
         let cull = range + seg_max + slack;
-        let is_segment = |i: usize| i < 2 * n + 1 && i != n;
-        let n_chunks = (2 * n + 1).div_ceil(CHUNK);
+        let is_segment = |i: usize| i + 1 < n_vertices && i != n;
+        let n_chunks = (n_vertices - 1).div_ceil(CHUNK);
         let chunks = (0..n_chunks)
             .map(|c| {
                 let ids = (c * CHUNK..(c + 1) * CHUNK).filter(|&i| is_segment(i));
@@ -380,6 +470,7 @@ impl Lidar {
             pad,
             vx,
             vy,
+            gap,
             cull2: cull * cull,
             x0,
             y0,
@@ -404,10 +495,11 @@ impl Lidar {
         self.cfg.beams
     }
 
-    /// The projected edge polylines as (x, y) points: the left edge's `N + 1` points (node order,
-    /// the last repeating the first), then the right edge's.
-    pub fn edge_points(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
-        self.vx.iter().zip(&self.vy).map(|(&x, &y)| [x, y])
+    /// The projected edges as the sensor sees them (simplified): the left and the right closed
+    /// polyline of (x, y) points in node order, each one's last point repeating its first.
+    pub fn edges(&self) -> [Vec<[f64; 2]>; 2] {
+        let pts = |r: std::ops::Range<usize>| r.map(|i| [self.vx[i], self.vy[i]]).collect();
+        [pts(0..self.gap + 1), pts(self.gap + 1..self.vx.len())]
     }
 
     /// The grid cell side [m] of the edge index.
@@ -449,8 +541,8 @@ impl Lidar {
         self.check(x, y, yaw, cars, out)?;
         let (s, c) = yaw.sin_cos();
         out.fill(self.cfg.range as f32);
-        let n = self.vx.len() / 2 - 1;
-        for i in (0..n).chain(n + 1..2 * n + 1) {
+        let n = self.gap;
+        for i in (0..n).chain(n + 1..self.vx.len() - 1) {
             let q = to_car(self.vx[i] - x, self.vy[i] - y, c, s);
             let p = to_car(self.vx[i + 1] - x, self.vy[i + 1] - y, c, s);
             self.sweep(q, p, 0, self.cfg.beams - 1, out);

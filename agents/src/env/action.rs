@@ -29,7 +29,7 @@ pub enum ActionMode {
     Accel,
     /// `[end offset, end speed]` in [-1, 1]: the offset spans the track (−1 right edge, +1 left
     /// edge at the car), the speed `target_speed`; the car's own planner picks the valid
-    /// candidate nearest to it and its tracker drives it.
+    /// candidate nearest to it (its grip cost added) and its tracker drives it.
     Target,
 }
 

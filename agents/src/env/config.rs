@@ -114,6 +114,10 @@ pub struct EnvConfig {
     pub truth_per_episode: bool,
     /// Every car's belief map (none: the cars believe the truth).
     pub belief: Option<MapSpec>,
+    /// Every car's belief times this factor (1), in [0.1, 2]: the `belief` map's values, or
+    /// the truth's without one (each episode's with `truth_per_episode`). Below 1 a cautious
+    /// driver (its planner keeps a margin to the true grip), above 1 an optimistic one.
+    pub belief_scale: f64,
     /// Number of cars (3).
     pub n_cars: usize,
     /// Model of the caller's cars: "single_track" (the Pacejka car) or "point_mass".
@@ -178,6 +182,7 @@ impl Default for EnvConfig {
             truth: MapSpec::plateau_default(),
             truth_per_episode: false,
             belief: None,
+            belief_scale: 1.0,
             n_cars: 3,
             car_model: ModelKind::SingleTrack,
             opponent_model: ModelKind::PointMass,
@@ -260,6 +265,7 @@ impl EnvConfig {
                 "truth_per_episode needs truth.kind = \"random_field\" (the only kind with a seed)",
             ));
         }
+        check_range("belief_scale", self.belief_scale, 0.1, 2.0)?;
         check_range("dt", self.dt, 1e-4, 0.1)?;
         check_range("control_dt", self.control_dt, self.dt, 1.0)?;
         let k = self.control_dt / self.dt;

@@ -302,9 +302,24 @@ impl RaceEnv {
         let n_ref = RefLine::constant(0.0);
         let truth = Arc::new(cfg.truth.build(&track, &n_ref, "truth")?);
         let belief = match &cfg.belief {
-            Some(b) => Some(Arc::new(b.build(&track, &n_ref, "belief")?)),
+            Some(b) => Some(b.build(&track, &n_ref, "belief")?),
             None => None,
         };
+        let belief = if cfg.belief_scale == 1.0 {
+            belief
+        } else {
+            let k = cfg.belief_scale;
+            Some(
+                belief
+                    .as_ref()
+                    .unwrap_or(truth.as_ref())
+                    .scaled(k)
+                    .map_err(|e| {
+                        e.context("belief_scale (the believed θ must stay in the valid range)")
+                    })?,
+            )
+        }
+        .map(Arc::new);
         let start = match cfg.start {
             StartKind::Grid => StartConfig::grid(),
             StartKind::Rolling => match StartConfig::rolling() {
@@ -504,7 +519,17 @@ impl RaceEnv {
                 Error::invalid("truth_per_episode needs truth.kind = \"random_field\"")
             })?;
             let map = spec.build(self.world.track(), &RefLine::constant(0.0), "truth")?;
+            let scale = self.cfg.belief_scale;
+            let belief = match &self.cfg.belief {
+                None if scale != 1.0 => Some(Arc::new(map.scaled(scale)?)),
+                _ => None,
+            };
             self.world.set_truth(Arc::new(map))?;
+            if let Some(b) = belief {
+                for i in 0..self.world.n_cars() {
+                    self.world.set_belief(i, Some(b.clone()))?;
+                }
+            }
             self.truth_seed = Some(k);
         }
         self.race

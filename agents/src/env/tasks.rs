@@ -119,6 +119,24 @@ pub const TASKS: &[Task] = &[
             "max_time": 80.0
         }"#,
     },
+    Task {
+        id: "GripRace-GripAware-v1",
+        summary: "Alone on the oval on a ground truth drawn anew each episode: a coarse random \
+                  field (θ 0.5–1, patches a corner long); the belief θ in the observation is \
+                  the true map: reading it separates a fast lap from a spin.",
+        options: r#"{
+            "track": "lvms_oval",
+            "n_cars": 1,
+            "truth": {"kind": "random_field", "mean": 0.75, "std": 0.2, "clip": [0.5, 1.0],
+                      "corr_length": 300.0, "cell_s": 4.0, "cell_n": 1.0},
+            "truth_per_episode": true,
+            "obs": {"opponents": 0, "lookahead": 12, "spacing": 12.5},
+            "start": "rolling",
+            "start_speed": 40.0,
+            "max_laps": 0,
+            "max_time": 80.0
+        }"#,
+    },
 ];
 
 /// The task `id`. Errors: an unknown id (the message lists the known ones).

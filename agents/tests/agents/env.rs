@@ -383,6 +383,67 @@ fn truth_per_episode_draws_a_new_road_per_seed() {
     assert_eq!(map_of(&mut again, Some(5), &mut obs), (s1, m1));
 }
 
+/// `belief_scale` scales what the cars believe: the truth's values (each episode's with
+/// `truth_per_episode`) or the belief map's; out-of-range factors and products are errors.
+#[test]
+fn belief_scale_scales_the_believed_theta() {
+    let cfg = EnvConfig {
+        n_cars: 1,
+        truth: serde_json::from_str(r#"{"kind": "random_field", "std": 0.15, "clip": [0.6, 1.0], "corr_length": 80.0, "cell_s": 4.0, "cell_n": 1.0}"#).unwrap(),
+        truth_per_episode: true,
+        belief_scale: 0.8,
+        privileged: true,
+        ..EnvConfig::default()
+    };
+    let mut env = RaceEnv::new(cfg.clone(), 1).unwrap();
+    let names = env.obs_names().to_vec();
+    let ix = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let mut obs = vec![0.0f32; env.obs_dim()];
+    for seed in [3, 4] {
+        env.reset(Some(seed), &mut obs).unwrap();
+        let (b, tr) = (
+            obs[ix("truth.theta_belief_center")],
+            obs[ix("truth.theta_true_center")],
+        );
+        assert!(
+            (b - 0.8 * tr).abs() < 1e-6 && tr < 1.0,
+            "belief {b}, truth {tr}"
+        );
+        let m = env.world().belief(0).expect("a belief map");
+        let t = env.world().truth();
+        assert_eq!(m.theta().len(), t.theta().len());
+        assert!(m.theta().iter().zip(t.theta()).all(|(b, t)| *b == 0.8 * t));
+    }
+    // A given belief map is scaled too.
+    let uniform = EnvConfig {
+        belief: Some(serde_json::from_str(r#"{"kind": "uniform", "theta": 0.9}"#).unwrap()),
+        truth_per_episode: false,
+        belief_scale: 0.5,
+        ..cfg.clone()
+    };
+    let env = RaceEnv::new(uniform, 1).unwrap();
+    assert!(
+        env.world()
+            .belief(0)
+            .unwrap()
+            .theta()
+            .iter()
+            .all(|&v| v == 0.45)
+    );
+    for bad in [0.0, 2.5, f64::NAN] {
+        let e = RaceEnv::new(
+            EnvConfig {
+                belief_scale: bad,
+                ..cfg.clone()
+            },
+            1,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("belief_scale"), "{e}");
+    }
+}
+
 /// `start_slot` puts the controlled car at the back of the rolling column, the others ahead of
 /// it in their order.
 #[test]

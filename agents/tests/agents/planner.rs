@@ -156,6 +156,57 @@ fn low_theta_zone_raises_the_cost_of_the_same_candidate() {
     assert_eq!(p.candidate_cost(rl_candidate).unwrap(), c0);
 }
 
+/// A target asks; the grip bounds: with a target of top speed into a low-θ zone the planner
+/// picks the candidate that minimises the distance to the target plus its grip cost, within
+/// the belief's grip when a candidate is; the nearest by distance alone overuses the grip.
+#[test]
+fn a_target_does_not_overrule_the_grip() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    // 130 m before the zone: slowing down in time is possible.
+    let ego = on_line(&track, &p, 200.0);
+    let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
+    let zone = GripMap::uniform(grid, 1.0)
+        .unwrap()
+        .with_zones(&[Zone {
+            s_start: 330.0,
+            s_end: 420.0,
+            n_min: -8.0,
+            n_max: 8.0,
+            value: 0.5,
+            soft: 2.0,
+        }])
+        .unwrap();
+    let (n_t, v_t) = (ego.n, 95.0);
+    p.set_target(Some((n_t, v_t))).unwrap();
+    p.plan(&ego, &[], GripSource::Map(&zone)).unwrap();
+    let nc = p.config().candidates();
+    let dist = |p: &Planner, c: usize| {
+        let e = p.candidate_end(c).unwrap();
+        (e.n - n_t).powi(2) + ((e.v - v_t) / 5.0).powi(2)
+    };
+    let u = |p: &Planner, c: usize| p.candidate_utilisation(c, GripSource::Map(&zone)).unwrap();
+    let chosen = p.stats().chosen;
+    // The choice is the minimum of distance plus grip cost, recomputed from the parts.
+    let score = |c: usize| dist(&p, c) + p.candidate_cost(c).unwrap()[4];
+    let best = (0..nc)
+        .min_by(|&a, &b| score(a).total_cmp(&score(b)))
+        .unwrap();
+    assert_eq!(score(chosen), score(best));
+    let u_min = (0..nc).map(|c| u(&p, c)).fold(f64::INFINITY, f64::min);
+    assert!(u_min <= 1.0, "no candidate within the grip (u ≥ {u_min})");
+    assert!(
+        u(&p, chosen) <= 1.0,
+        "the target's plan overuses the grip: u {}",
+        u(&p, chosen)
+    );
+    // The nearest by distance alone overuses it: the grip cost decided.
+    let nearest = (0..nc)
+        .min_by(|&a, &b| dist(&p, a).total_cmp(&dist(&p, b)))
+        .unwrap();
+    assert!(u(&p, nearest) > 1.0 && dist(&p, nearest) < dist(&p, chosen));
+}
+
 #[test]
 fn avoids_a_static_car_on_the_line() {
     let (track, line) = ring_setup();

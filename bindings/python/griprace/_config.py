@@ -40,7 +40,7 @@ __all__ = [
 #:   world step), so a demand beyond the true grip still makes it slide or spin.
 #: - ``"target"``: ``[end offset, end speed]`` in [-1, 1]: the offset spans the track (−1 right
 #:   edge, +1 left edge at the car), the speed ``target_speed``; the car's own planner picks the
-#:   valid candidate nearest to it and its tracker drives it.
+#:   valid candidate nearest to it (its grip cost added) and its tracker drives it.
 ActionMode: TypeAlias = Literal["actuator", "accel", "target"]
 
 
@@ -308,6 +308,10 @@ class EnvOptions(TypedDict, total=False):
     action_mode: ActionMode
     #: Every car's belief map (none: the cars believe the truth). Default: ``None``.
     belief: MapSpec | None
+    #: Every car's belief times this factor (1), in [0.1, 2]: the ``belief`` map's values, or the
+    #: truth's without one (each episode's with ``truth_per_episode``). Below 1 a cautious driver
+    #: (its planner keeps a margin to the true grip), above 1 an optimistic one. Default: ``1.0``.
+    belief_scale: float
     #: Model of the caller's cars: "single_track" (the Pacejka car) or "point_mass". Default:
     #: ``"single_track"``.
     car_model: ModelKind

@@ -23,6 +23,7 @@ TASK_IDS: tuple[str, ...] = (
     "GripRace-TimeTrial-Road-v0",
     "GripRace-Overtake-v0",
     "GripRace-GripAware-v0",
+    "GripRace-GripAware-v1",
 )
 
 

@@ -1,7 +1,8 @@
 //! The 2D lidar: a 1080-beam, 270°, 100 m scan (the defaults, after f1tenth_gym) with the
 //! indexed, interval-per-segment scan against the exhaustive one (every beam against every edge
-//! segment and car side: the baseline, same arithmetic per pair), on the built-in oval and the
-//! built-in road course, with 0 and 3 cars around.
+//! segment and car side: the baseline, same arithmetic per pair) and against the same scan on
+//! the edges through every node (unsimplified), on the built-in oval and the built-in road
+//! course, with 0 and 3 cars around.
 //!
 //! 200 poses spread over the lap, weaving across the road and yawing ±0.2 rad about the
 //! heading; the 3 cars 12 m and 35 m ahead and 9 m behind.
@@ -12,7 +13,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::Criterion;
-use griprace_env_core::lidar::{Lidar, LidarConfig, Obstacle};
+use griprace_env_core::lidar::{EDGE_TOLERANCE, Lidar, LidarConfig, Obstacle};
 use griprace_env_core::track::{Track, builtin};
 
 /// The goal for one 1080-beam scan on the road course with cars around [µs].
@@ -104,18 +105,21 @@ pub fn run() {
         let track = builtin::get(name).expect("built-in track");
         let t0 = Instant::now();
         let lidar = Lidar::new(&track, cfg).expect("lidar");
+        let built = t0.elapsed().as_secs_f64() * 1e3;
+        let exact = Lidar::with_edge_tolerance(&track, cfg, 0.0).expect("lidar");
+        let kept: usize = lidar.edges().iter().map(|e| e.len() - 1).sum();
         println!(
-            "{name}: {:.0} m, {} edge segments, grid cells of {:.1} m, built in {:.1} ms",
+            "{name}: {:.0} m, {} edge segments through the nodes, {kept} simplified \
+             (within {EDGE_TOLERANCE} m), grid cells of {:.1} m, built in {built:.1} ms",
             track.length(),
             2 * track.n_segments(),
             lidar.cell_size(),
-            t0.elapsed().as_secs_f64() * 1e3
         );
         for cars in [false, true] {
             let n_cars = if cars { 3 } else { 0 };
             cases.push((name, lidars.len(), n_cars, poses(&track, cars)));
         }
-        lidars.push(lidar);
+        lidars.push((lidar, exact));
     }
 
     let mut c = Criterion::default()
@@ -126,7 +130,7 @@ pub fn run() {
     {
         let mut group = c.benchmark_group("lidar");
         for (name, i, cars, poses) in &cases {
-            let l = &lidars[*i];
+            let l = &lidars[*i].0;
             group.bench_function(format!("scan_{name}_{cars}cars_{POSES}poses"), |b| {
                 b.iter(|| scan_all(l, poses, &mut out))
             });
@@ -145,8 +149,9 @@ pub fn run() {
     let mut goal = f64::NAN;
     let mut want = vec![0.0f32; cfg.beams];
     for (name, i, cars, poses) in &cases {
-        let l = &lidars[*i];
+        let (l, e) = (&lidars[*i].0, &lidars[*i].1);
         let fast = us_per_scan(31, poses.len(), || scan_all(l, poses, &mut out));
+        let every = us_per_scan(31, poses.len(), || scan_all(e, poses, &mut out));
         let few = &poses[..10];
         let brute = us_per_scan(3, few.len(), || reference_all(l, few, &mut out));
         let mut same = true;
@@ -160,9 +165,11 @@ pub fn run() {
                 .all(|(a, b)| a.to_bits() == b.to_bits());
         }
         println!(
-            "  {name:<11} {cars} cars: fast {fast:7.2} µs, brute force {brute:9.1} µs, ratio {:7.0}×, bit-identical: {}",
+            "  {name:<11} {cars} cars: fast {fast:7.2} µs, brute force {brute:9.1} µs, ratio {:7.0}×, bit-identical: {}; \
+             edges through every node {every:6.2} µs (simplified {:.2}× faster)",
             brute / fast,
-            if same { "yes" } else { "NO" }
+            if same { "yes" } else { "NO" },
+            every / fast
         );
         if *name == "road_course" && *cars == 3 {
             goal = fast;

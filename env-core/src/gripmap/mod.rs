@@ -370,6 +370,21 @@ impl GripMap {
         self.channels.iter().position(|c| c == name)
     }
 
+    /// This map with every value times `k` (a driver who believes the road grips `k` times what
+    /// the map says), its grid, channels and track name kept. Errors: a `k` that is not finite
+    /// and positive, a value that leaves `[THETA_MIN, THETA_MAX]` (named by `(channel, i, j)`).
+    pub fn scaled(&self, k: f64) -> Result<GripMap> {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(Error::invalid(format!(
+                "a map's scale factor must be finite and > 0, got {k}"
+            )));
+        }
+        let theta = self.theta.iter().map(|&v| v * k).collect();
+        let mut m = GripMap::from_array(self.grid, self.channels.clone(), theta)?;
+        m.track_name.clone_from(&self.track_name);
+        Ok(m)
+    }
+
     /// All values, row-major `[channel][i][j]`.
     pub fn theta(&self) -> &[f64] {
         &self.theta

@@ -4,7 +4,7 @@
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use griprace_env_core::lidar::{Lidar, LidarConfig, Obstacle};
+use griprace_env_core::lidar::{EDGE_TOLERANCE, Lidar, LidarConfig, Obstacle};
 use griprace_env_core::track::{Origin, Track, TrackNodes, builtin};
 use proptest::prelude::*;
 
@@ -120,8 +120,8 @@ fn a_straight_corridor_reads_the_analytic_distances() {
 /// On a ring of centre-line radius R and half-width w (nodes every 0.5 m along the centre line:
 /// 628 segments, chords of 0.45 m inside and 0.55 m outside, whose sagitta is at most
 /// 6.9e-4 m), every beam from the centre line reads the ray–circle distance to the inner circle
-/// (R − w) when it meets it, else to the outer one (R + w), within twice the sagitta over the
-/// cosine of the angle of incidence; beams that graze the inner circle (within 5 cm) are
+/// (R − w) when it meets it, else to the outer one (R + w), within twice the sagitta plus the
+/// edges' simplification tolerance over the cosine of the angle of incidence; beams that graze the inner circle (within 5 cm) are
 /// skipped, as the polygon inside it may or may not stop them.
 #[test]
 fn a_ring_reads_the_ray_circle_distances() {
@@ -160,7 +160,7 @@ fn a_ring_reads_the_ray_circle_distances() {
                     continue;
                 }
                 let cos_inc = (1.0 - (h / rho).powi(2)).sqrt();
-                let tol = 2.0 * sag(rho) / cos_inc + 1e-4;
+                let tol = (2.0 * sag(rho) + EDGE_TOLERANCE) / cos_inc + 1e-4;
                 assert!(
                     (got as f64 - t).abs() <= tol,
                     "phi {phi}, yaw {yaw}, beam {k}: {got} m, expected {t} m (± {tol})"
@@ -240,6 +240,29 @@ fn a_car_ahead_is_seen_at_its_rear() {
         bits(&scan(&lidar, 0.0, y0, 0.0, &[far, behind])),
         bits(&clear)
     );
+}
+
+/// The edges are simplified within the tolerance: far fewer segments on the oval (a straight
+/// is a few), every node kept at 0, and a bad tolerance is an error naming it.
+#[test]
+fn the_edges_are_simplified_within_the_tolerance() {
+    let track = builtin::get("lvms_oval").unwrap();
+    let cfg = LidarConfig::default();
+    let count = |l: &Lidar| l.edges().iter().map(|e| e.len() - 1).sum::<usize>();
+    let simple = Lidar::new(&track, cfg).unwrap();
+    let exact = Lidar::with_edge_tolerance(&track, cfg, 0.0).unwrap();
+    assert_eq!(count(&exact), 2 * track.n_segments());
+    assert!(4 * count(&simple) < 2 * count(&exact), "{} of {}", count(&simple), count(&exact));
+    for (e, s) in exact.edges().iter().zip(simple.edges()) {
+        // A closed subsequence of the node polyline: its ends are the nodes' ends.
+        assert_eq!((e[0], e[e.len() - 1]), (s[0], s[s.len() - 1]));
+        assert!(s.iter().all(|p| e.contains(p)));
+        assert!(s.windows(2).all(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) <= 8.0 + 1e-9));
+    }
+    for bad in [-0.1, 1.5, f64::NAN] {
+        let e = Lidar::with_edge_tolerance(&track, cfg, bad).unwrap_err().to_string();
+        assert!(e.contains("edge tolerance"), "{e}");
+    }
 }
 
 #[test]
@@ -385,13 +408,10 @@ fn scans_are_deterministic_across_calls_clones_and_threads() {
 
 /// An independent ray caster in the world frame: every beam against every projected edge
 /// segment (the track's own edge points) and every side of every car.
-fn world_reference(
-    track: &Track,
-    cfg: &LidarConfig,
-    pose: (f64, f64, f64),
-    cars: &[Obstacle],
-) -> Vec<f64> {
-    let (x, y, yaw) = pose;
+type Seg = ([f64; 2], [f64; 2]);
+
+/// The world-frame segments: both edges through every node, and the cars' sides.
+fn world_segments(track: &Track, cars: &[Obstacle]) -> Vec<Seg> {
     let s = &track.nodes().s;
     let mut segs = Vec::new();
     for right in [false, true] {
@@ -425,6 +445,34 @@ fn world_reference(
             segs.push((k[j], k[(j + 1) % 4]));
         }
     }
+    segs
+}
+
+/// Distance from `p` to the nearest of `segs`.
+fn distance_to(segs: &[Seg], p: [f64; 2]) -> f64 {
+    segs.iter()
+        .map(|&(a, b)| {
+            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+            let e2 = ex * ex + ey * ey;
+            let (dx, dy) = (p[0] - a[0], p[1] - a[1]);
+            let u = if e2 > 0.0 {
+                ((dx * ex + dy * ey) / e2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (dx - u * ex).hypot(dy - u * ey)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn world_reference(
+    track: &Track,
+    cfg: &LidarConfig,
+    pose: (f64, f64, f64),
+    cars: &[Obstacle],
+) -> Vec<f64> {
+    let (x, y, yaw) = pose;
+    let segs = world_segments(track, cars);
     (0..cfg.beams)
         .map(|k| {
             let (dy, dx) = (yaw + cfg.beam_angle(k)).sin_cos();
@@ -469,8 +517,11 @@ fn car_strategy() -> impl Strategy<Value = (f64, f64, f64, f64, f64)> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     /// From a random pose on a built-in track (anywhere across the road, any heading) among
-    /// random cars: the indexed scan equals the exhaustive one bit for bit, and an independent
-    /// world-frame ray caster within the single-precision output's rounding.
+    /// random cars: the indexed scan equals the exhaustive one bit for bit, with the edges
+    /// simplified (the default) and with every node; the latter equals an independent
+    /// world-frame ray caster within the single-precision output's rounding; every hit of the
+    /// simplified scan lies within the tolerance of an edge through the nodes or a car, and
+    /// every hit of the exact one within it of a simplified edge or a car (no holes).
     #[test]
     fn the_fast_scan_is_the_exhaustive_scan(
         k in 0usize..3,
@@ -483,6 +534,7 @@ proptest! {
         let names = ["road_course", "lvms_oval", "ring"];
         let track = builtin::get(names[k]).unwrap();
         let lidar = Lidar::new(&track, cfg).unwrap();
+        let exact = Lidar::with_edge_tolerance(&track, cfg, 0.0).unwrap();
         let s = u * track.length();
         let n = track.w_right(s) + v * (track.w_left(s) - track.w_right(s));
         let p = track.to_world(s, n);
@@ -496,8 +548,30 @@ proptest! {
         lidar.scan(p[0], p[1], yaw, &cars, &mut fast).unwrap();
         lidar.scan_reference(p[0], p[1], yaw, &cars, &mut slow).unwrap();
         prop_assert_eq!(bits(&fast), bits(&slow), "{} at s = {}, n = {}", names[k], s, n);
+        let mut all = vec![0.0f32; cfg.beams];
+        exact.scan(p[0], p[1], yaw, &cars, &mut all).unwrap();
+        exact.scan_reference(p[0], p[1], yaw, &cars, &mut slow).unwrap();
+        prop_assert_eq!(bits(&all), bits(&slow));
         let want = world_reference(&track, &cfg, (p[0], p[1], yaw), &cars);
-        for (j, (&got, &w)) in fast.iter().zip(&want).enumerate() {
+        let node_segs = world_segments(&track, &cars);
+        let mut simple_segs = world_segments(&track, &cars)[2 * track.n_segments()..].to_vec();
+        for e in lidar.edges() {
+            simple_segs.extend(e.windows(2).map(|w| (w[0], w[1])));
+        }
+        let tol = EDGE_TOLERANCE + 1e-5 * cfg.range;
+        for (j, (&got, &other)) in fast.iter().zip(&all).enumerate() {
+            let a = yaw + cfg.beam_angle(j);
+            let at = |t: f32| [p[0] + t as f64 * a.cos(), p[1] + t as f64 * a.sin()];
+            if (got as f64) < cfg.range {
+                let d = distance_to(&node_segs, at(got));
+                prop_assert!(d <= tol, "beam {}: hit {} m is {} m off the edges", j, got, d);
+            }
+            if (other as f64) < cfg.range {
+                let d = distance_to(&simple_segs, at(other));
+                prop_assert!(d <= tol, "beam {}: exact hit {} m is {} m off", j, other, d);
+            }
+        }
+        for (j, (&got, &w)) in all.iter().zip(&want).enumerate() {
             prop_assert!(
                 (got as f64 - w).abs() <= 1e-6 * w.max(1.0),
                 "beam {}: {} vs {}", j, got, w

@@ -29,7 +29,7 @@ use griprace_env_core::track::Track;
 
 use super::poly::{Quartic, Quintic};
 use super::racing_line::RacingLine;
-use super::trajectory::Trajectory;
+use super::trajectory::{TrajPoint, Trajectory};
 
 mod candidates;
 mod config;
@@ -290,8 +290,9 @@ impl Planner {
 
     /// Sets (or clears) a target end state `(n_end [m], speed_end [m/s])`: while set, each cycle
     /// chooses, among the candidates valid after the checks, the one whose end point is nearest
-    /// to it (`Δn² + (ΔV / 5 m/s)²`; ties: the lower cost) instead of the cheapest. Errors: a
-    /// non-finite target.
+    /// to it (`Δn² + (ΔV / 5 m/s)²` plus the candidate's grip cost `J_grip`, so that the belief's
+    /// grip still bounds what a target can ask; ties: the lower cost) instead of the cheapest.
+    /// Errors: a non-finite target.
     pub fn set_target(&mut self, target: Option<(f64, f64)>) -> Result<()> {
         if let Some((n, v)) = target
             && !(n.is_finite() && v.is_finite())
@@ -335,6 +336,14 @@ impl Planner {
     /// exactly; the cycle itself skips it wherever the point is well inside the limits).
     pub fn candidate_utilisation(&self, c: usize, grip: GripSource<'_>) -> Option<f64> {
         (c < self.cfg.candidates()).then(|| self.peak_utilisation(c, &grip))
+    }
+
+    /// The end point (its last sample) of candidate `c` of the last cycle.
+    pub fn candidate_end(&self, c: usize) -> Option<TrajPoint> {
+        (c < self.cfg.candidates()).then(|| {
+            let (i, relative) = self.candidate(c);
+            self.point(i, self.cfg.num_samples - 1, &self.lat_polys[c], relative)
+        })
     }
 
     /// Candidate `c`'s longitudinal profile and whether it is raceline-relative (see

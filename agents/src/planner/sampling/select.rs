@@ -169,15 +169,22 @@ impl Planner {
     }
 
     /// The valid candidate nearest to the target (see [`Planner::set_target`]; without one,
-    /// all are equally near), ties to the lower cost, then to the lower index.
+    /// all are equally near) with its grip cost added to the distance, ties to the lower
+    /// cost, then to the lower index. The grip cost keeps the target from overruling the
+    /// grip: without a friction filter every candidate is valid, and a target beyond the
+    /// belief's grip (top speed into a low-grip corner) would otherwise be driven into a spin.
     fn choose_full(&self) -> usize {
         let nc = self.cfg.candidates();
         let mut chosen = (f64::INFINITY, 0usize);
         let mut nearest = f64::INFINITY;
         for c in 0..nc {
             if self.valid[c] {
-                let j = self.stats[c].total();
-                let d = self.target_distance(c);
+                let st = &self.stats[c];
+                let j = st.total();
+                let d = match self.target {
+                    Some(_) => self.target_distance(c) + st.j_grip,
+                    None => 0.0,
+                };
                 if d < nearest || (d == nearest && (j < chosen.0 || chosen.0.is_infinite())) {
                     chosen = (j, c);
                     nearest = d;
