@@ -252,15 +252,25 @@ fn the_edges_are_simplified_within_the_tolerance() {
     let simple = Lidar::new(&track, cfg).unwrap();
     let exact = Lidar::with_edge_tolerance(&track, cfg, 0.0).unwrap();
     assert_eq!(count(&exact), 2 * track.n_segments());
-    assert!(4 * count(&simple) < 2 * count(&exact), "{} of {}", count(&simple), count(&exact));
+    assert!(
+        4 * count(&simple) < 2 * count(&exact),
+        "{} of {}",
+        count(&simple),
+        count(&exact)
+    );
     for (e, s) in exact.edges().iter().zip(simple.edges()) {
         // A closed subsequence of the node polyline: its ends are the nodes' ends.
         assert_eq!((e[0], e[e.len() - 1]), (s[0], s[s.len() - 1]));
         assert!(s.iter().all(|p| e.contains(p)));
-        assert!(s.windows(2).all(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) <= 8.0 + 1e-9));
+        assert!(
+            s.windows(2)
+                .all(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) <= 8.0 + 1e-9)
+        );
     }
     for bad in [-0.1, 1.5, f64::NAN] {
-        let e = Lidar::with_edge_tolerance(&track, cfg, bad).unwrap_err().to_string();
+        let e = Lidar::with_edge_tolerance(&track, cfg, bad)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("edge tolerance"), "{e}");
     }
 }
