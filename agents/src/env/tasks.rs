@@ -6,7 +6,8 @@
 //! the task's options and the caller's other keys override them ([`resolve`]): the plain option
 //! dicts (`obs`, `reward`, `opponent_planner`) key by key, everything else, a map spec
 //! included, whole. A task's options never change under its id: a change gets a new version
-//! (`…-v1`) and a line in the task's version history.
+//! (`…-v1`, which may [`extend`](Task::extends) the old one and set only what changes) and a
+//! line in the task's version history.
 //!
 //! What the tasks share, and why:
 //!
@@ -38,7 +39,9 @@ pub struct Task {
     pub id: &'static str,
     /// One line: what the task asks.
     pub summary: &'static str,
-    /// The options the task sets, as a JSON object.
+    /// The task whose options this one starts from (a new version that changes a few), if any.
+    pub extends: Option<&'static str>,
+    /// The options the task sets (over those of `extends`), as a JSON object.
     pub options: &'static str,
 }
 
@@ -59,6 +62,7 @@ pub const TASKS: &[Task] = &[
         id: "GripRace-TimeTrial-Oval-v0",
         summary: "Alone on the Las Vegas oval for 80 s: as far as the grippy racing line (θ 1, \
                   dusty 0.65 outside) allows, without spinning or leaving the track.",
+        extends: None,
         options: r#"{
             "track": "lvms_oval",
             "n_cars": 1,
@@ -73,6 +77,7 @@ pub const TASKS: &[Task] = &[
         id: "GripRace-TimeTrial-Road-v0",
         summary: "Alone on the 4.2 km road course with elevation (hairpin, crest, dip) for 120 s: \
                   as far as possible without spinning or leaving the track.",
+        extends: None,
         options: r#"{
             "track": "road_course",
             "n_cars": 1,
@@ -88,6 +93,7 @@ pub const TASKS: &[Task] = &[
         summary: "Start last of three on the oval behind two cars of the GripMap-informed \
                   planner held to 60 m/s: pass them (the outside is dusty, θ 0.65) and go as far \
                   as possible in 60 s without contact or spin.",
+        extends: None,
         options: r#"{
             "track": "lvms_oval",
             "n_cars": 3,
@@ -106,6 +112,7 @@ pub const TASKS: &[Task] = &[
         summary: "Alone on the oval on a ground truth drawn anew each episode (a random field, \
                   θ 0.6–1); the belief θ in the observation is the true map: reading it \
                   separates a fast lap from a spin.",
+        extends: None,
         options: r#"{
             "track": "lvms_oval",
             "n_cars": 1,
@@ -124,17 +131,10 @@ pub const TASKS: &[Task] = &[
         summary: "Alone on the oval on a ground truth drawn anew each episode: a coarse random \
                   field (θ 0.5–1, patches a corner long); the belief θ in the observation is \
                   the true map: reading it separates a fast lap from a spin.",
+        extends: Some("GripRace-GripAware-v0"),
         options: r#"{
-            "track": "lvms_oval",
-            "n_cars": 1,
             "truth": {"kind": "random_field", "mean": 0.75, "std": 0.2, "clip": [0.5, 1.0],
-                      "corr_length": 300.0, "cell_s": 4.0, "cell_n": 1.0},
-            "truth_per_episode": true,
-            "obs": {"opponents": 0, "lookahead": 12, "spacing": 12.5},
-            "start": "rolling",
-            "start_speed": 40.0,
-            "max_laps": 0,
-            "max_time": 80.0
+                      "corr_length": 300.0, "cell_s": 4.0, "cell_n": 1.0}
         }"#,
     },
 ];
@@ -178,7 +178,10 @@ fn overlay(base: &mut Map<String, Value>, top: &Map<String, Value>) {
 /// The options of task `id`: the shared ones overlaid with the task's own.
 pub fn task_options(id: &str) -> Result<Map<String, Value>> {
     let t = task(id)?;
-    let mut base = object(COMMON);
+    let mut base = match t.extends {
+        Some(parent) => task_options(parent)?,
+        None => object(COMMON),
+    };
     overlay(&mut base, &object(t.options));
     base.insert("task".into(), Value::String(t.id.into()));
     Ok(base)
@@ -223,6 +226,23 @@ mod tests {
             assert!(t.id.starts_with("GripRace-") && t.id.rsplit_once("-v").is_some());
             assert!(cfg.obs.normalize && cfg.action_mode == crate::env::ActionMode::Accel);
         }
+    }
+
+    /// A task that extends another has the other's options with its own over them: v1 of the
+    /// grip-aware task differs from v0 in its truth only.
+    #[test]
+    fn a_new_version_extends_the_old() {
+        let (mut v0, mut v1) = (
+            task_options("GripRace-GripAware-v0").unwrap(),
+            task_options("GripRace-GripAware-v1").unwrap(),
+        );
+        assert_eq!(v1["truth"]["corr_length"], 300.0);
+        assert_eq!(v1["task"], "GripRace-GripAware-v1");
+        for m in [&mut v0, &mut v1] {
+            m.remove("truth");
+            m.remove("task");
+        }
+        assert_eq!(v0, v1);
     }
 
     /// The caller's keys override the task's: option dicts key by key, map specs whole.

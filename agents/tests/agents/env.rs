@@ -1,6 +1,8 @@
 //! Tests of the racing environment (`griprace_agents::env`) behind the Python front.
 
-use griprace_agents::env::{ActionMode, EnvConfig, ModelKind, RaceEnv, RaceEnvBatch, StepOutcome};
+use griprace_agents::env::{
+    ActionMode, EnvConfig, MapSpec, ModelKind, RaceEnv, RaceEnvBatch, StepOutcome,
+};
 
 fn run(env: &mut RaceEnv, steps: usize, policy: impl Fn(usize) -> [f64; 2]) -> (Vec<f32>, f64) {
     let nc = env.n_controlled();
@@ -336,13 +338,18 @@ fn accel_actions_drive_the_single_track_car_and_overuse_spins_it() {
     );
 }
 
+/// A random-field truth (θ 0.6–1, 80 m patches).
+fn random_road() -> MapSpec {
+    serde_json::from_str(r#"{"kind": "random_field", "std": 0.15, "clip": [0.6, 1.0], "corr_length": 80.0, "cell_s": 4.0, "cell_n": 1.0}"#).unwrap()
+}
+
 /// `truth_per_episode`: each reset seed gives its own ground truth (the belief follows it when
 /// the car believes the truth), the same seed the same one, bit for bit.
 #[test]
 fn truth_per_episode_draws_a_new_road_per_seed() {
     let cfg = EnvConfig {
         n_cars: 1,
-        truth: serde_json::from_str(r#"{"kind": "random_field", "std": 0.15, "clip": [0.6, 1.0], "corr_length": 80.0, "cell_s": 4.0, "cell_n": 1.0}"#).unwrap(),
+        truth: random_road(),
         truth_per_episode: true,
         privileged: true,
         ..EnvConfig::default()
@@ -389,7 +396,7 @@ fn truth_per_episode_draws_a_new_road_per_seed() {
 fn belief_scale_scales_the_believed_theta() {
     let cfg = EnvConfig {
         n_cars: 1,
-        truth: serde_json::from_str(r#"{"kind": "random_field", "std": 0.15, "clip": [0.6, 1.0], "corr_length": 80.0, "cell_s": 4.0, "cell_n": 1.0}"#).unwrap(),
+        truth: random_road(),
         truth_per_episode: true,
         belief_scale: 0.8,
         privileged: true,

@@ -105,12 +105,8 @@ fn solo_plan_follows_the_racing_line() {
     assert!((traj.duration() - 3.0).abs() < 1e-12);
 }
 
-#[test]
-fn low_theta_zone_raises_the_cost_of_the_same_candidate() {
-    let (track, line) = ring_setup();
-    let mut p = planner(&track, &line, PlannerConfig::default());
-    // Mid-arc at the line's (grip-limited) speed; the racing-line candidate crosses the zone.
-    let ego = on_line(&track, &p, 300.0);
+/// A uniform map at θ 1 on the ring, and the same with a zone of θ 0.5 on s 330–420 m.
+fn ring_maps(track: &Track) -> (GripMap, GripMap) {
     let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
     let uniform = GripMap::uniform(grid, 1.0).unwrap();
     let zone = uniform
@@ -124,6 +120,16 @@ fn low_theta_zone_raises_the_cost_of_the_same_candidate() {
             soft: 2.0,
         }])
         .unwrap();
+    (uniform, zone)
+}
+
+#[test]
+fn low_theta_zone_raises_the_cost_of_the_same_candidate() {
+    let (track, line) = ring_setup();
+    let mut p = planner(&track, &line, PlannerConfig::default());
+    // Mid-arc at the line's (grip-limited) speed; the racing-line candidate crosses the zone.
+    let ego = on_line(&track, &p, 300.0);
+    let (uniform, zone) = ring_maps(&track);
     let cfg = p.config().clone();
     let rl_candidate = (cfg.v_samples - 1) * cfg.n_samples + cfg.n_samples - 1;
     p.plan(&ego, &[], GripSource::Map(&uniform)).unwrap();
@@ -165,18 +171,7 @@ fn a_target_does_not_overrule_the_grip() {
     let mut p = planner(&track, &line, PlannerConfig::default());
     // 130 m before the zone: slowing down in time is possible.
     let ego = on_line(&track, &p, 200.0);
-    let grid = Grid::new(track.length(), 400, 16, 8.0).unwrap();
-    let zone = GripMap::uniform(grid, 1.0)
-        .unwrap()
-        .with_zones(&[Zone {
-            s_start: 330.0,
-            s_end: 420.0,
-            n_min: -8.0,
-            n_max: 8.0,
-            value: 0.5,
-            soft: 2.0,
-        }])
-        .unwrap();
+    let (_, zone) = ring_maps(&track);
     let (n_t, v_t) = (ego.n, 95.0);
     p.set_target(Some((n_t, v_t))).unwrap();
     p.plan(&ego, &[], GripSource::Map(&zone)).unwrap();
